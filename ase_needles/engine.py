@@ -1,0 +1,575 @@
+"""The event engine: exact event-driven dynamics of hard needles or spheres.
+
+Design (see ``shared/docs/engine-notes.md``):
+
+- State is a structure of NumPy arrays: a ``Needles`` or ``Spheres`` named tuple for the
+  particles and a ``Book`` for the event bookkeeping. The kernels are chosen by the type of
+  the particle tuple when numba compiles the loop (``numba.extending.overload``), so a
+  sphere scene carries no rotation state and runs no needle code, and there is no branch
+  on the kind of particle inside the loop.
+- Lubachevsky's stratagem: every particle keeps its state at its own time ``tref`` and is
+  moved to the current time only when it takes part in an event.
+- One pending event per particle (its earliest collision or cell crossing), a complete
+  binary tournament tree over particles for the earliest of all, and invalidation by
+  per-particle collision counters: ``O(log N)`` per event and no stale events in the tree.
+- Linked cells at least as large as the interaction range; a particle's prediction looks
+  at the 27 cells around it only up to its own next cell crossing, when it predicts again.
+- Times are offsets from a clock that is reset at every sampling point (``synchronise``),
+  so long runs do not lose precision in the time variable.
+- The loop (``advance``) runs inside numba and returns a status code, never raises.
+"""
+
+import math
+from collections import namedtuple
+
+import numpy as np
+from numba import njit, types
+from numba.extending import overload
+
+from . import needle_kernels as nk
+from . import sphere_kernels as sk
+from .vec import add, axpy, row, store, sub
+
+Needles = namedtuple(
+    "Needles", ["pos", "vel", "tref", "axis", "angular_velocity", "length", "mass", "inertia"]
+)
+Spheres = namedtuple("Spheres", ["pos", "vel", "tref", "diameter", "mass"])
+Book = namedtuple(
+    "Book",
+    [
+        "box", "ncell", "cell_size", "cell", "head", "nxt", "prv",
+        "ev_time", "ev_kind", "ev_partner", "ev_pcount", "cross_time", "cross_dir",
+        "coll_count", "tlast", "last_partner", "tree", "counters", "params", "now",
+    ],
+)
+
+# event kinds
+NO_EVENT = 0
+COLLISION = 1
+CROSSING = 2
+
+# counters
+C_COLLISIONS = 0
+C_EVENTS = 1
+C_CROSSINGS = 2
+C_INVALID = 3
+C_TC_ELASTIC = 4
+C_SEARCH_FAIL = 5
+N_COUNTERS = 6
+
+# params
+P_RESTITUTION = 0
+P_COLLISION_TIME = 1
+P_GRAZE = 2
+N_PARAMS = 3
+
+# status codes of ``advance``
+REACHED_TIME = 0
+REACHED_COLLISIONS = 1
+EVENT_BUDGET = 2
+NO_MORE_EVENTS = 3
+
+
+def _is(tuple_type, cls):
+    return isinstance(tuple_type, types.BaseNamedTuple) and tuple_type.instance_class is cls
+
+
+# ---------------------------------------------------------------------------------------
+# kind-specific operations, dispatched on the particle tuple's type at compile time
+
+
+def move_to(p, i, t):
+    """Advance particle ``i``'s reference state to time ``t`` (free flight)."""
+
+
+def pair_time(p, bk, i, j, shift, now, horizon):
+    """Contact time of ``i`` (at ``now``) with ``j``'s image ``+shift``, or ``inf``."""
+
+
+def collide(p, bk, i, j, restitution):
+    """Apply the collision rule to ``i`` and ``j`` (both at the contact time)."""
+
+
+def _move_needle(p, i, t):
+    dt = t - p.tref[i]
+    if dt != 0.0:
+        store(p.pos, i, axpy(dt, row(p.vel, i), row(p.pos, i)))
+        store(p.axis, i, nk.rotate_axis(row(p.axis, i), row(p.angular_velocity, i), dt))
+        p.tref[i] = t
+
+
+def _move_sphere(p, i, t):
+    dt = t - p.tref[i]
+    if dt != 0.0:
+        store(p.pos, i, axpy(dt, row(p.vel, i), row(p.pos, i)))
+        p.tref[i] = t
+
+
+@overload(move_to, jit_options={"cache": True}, inline="always")
+def _ov_move_to(p, i, t):
+    if _is(p, Needles):
+        return _move_needle
+    if _is(p, Spheres):
+        return _move_sphere
+
+
+@njit(cache=True)
+def _relative(p, i, j, shift, now):
+    """Position of ``i`` relative to ``j``'s image, and relative velocity, at ``now``."""
+    dtj = now - p.tref[j]
+    vj = row(p.vel, j)
+    rj = add(axpy(dtj, vj, row(p.pos, j)), shift)
+    return sub(row(p.pos, i), rj), sub(row(p.vel, i), vj), dtj
+
+
+def _pair_time_needles(p, bk, i, j, shift, now, horizon):
+    r, v, dtj = _relative(p, i, j, shift, now)
+    reach = 0.5 * (p.length[i] + p.length[j])
+    t_in, t_out = nk.window(r, v, reach)
+    if not (t_in < horizon - now and t_out > 0.0):
+        return np.inf  # the bounding spheres do not meet before the horizon
+    wj = row(p.angular_velocity, j)
+    uj = nk.rotate_axis(row(p.axis, j), wj, dtj)
+    ui = row(p.axis, i)
+    wi = row(p.angular_velocity, i)
+    tau_start = 0.0
+    if bk.last_partner[i] == j and bk.last_partner[j] == i and bk.tlast[i] == bk.tlast[j]:
+        # the pair's last collision was with each other: f left zero with slope f' and
+        # cannot return to zero within 2|f'|/F2; start half-way so round-off in the sign
+        # of f at the contact cannot make the search re-find the collision just processed
+        tau_c = bk.tlast[i] - now
+        slope, f2max = nk.contact_slope_bound(
+            axpy(tau_c, v, r), v, nk.rotate_axis(ui, wi, tau_c), wi,
+            nk.rotate_axis(uj, wj, tau_c), wj, p.length[i], p.length[j])
+        if f2max == 0.0:
+            return np.inf  # no rotation: f is linear and moves away from zero for ever
+        tau_start = max(0.0, tau_c + slope / f2max)
+    tau, status = nk.contact_time(r, v, ui, wi, uj, wj, p.length[i], p.length[j],
+                                  tau_start, horizon - now, bk.params[P_GRAZE])
+    bk.counters[C_SEARCH_FAIL] += status
+    return now + tau
+
+
+def _pair_time_spheres(p, bk, i, j, shift, now, horizon):
+    r, v, _ = _relative(p, i, j, shift, now)
+    tau = sk.contact_time(r, v, 0.5 * (p.diameter[i] + p.diameter[j]), 0.0, horizon - now)
+    return now + tau
+
+
+@overload(pair_time, jit_options={"cache": True}, inline="always")
+def _ov_pair_time(p, bk, i, j, shift, now, horizon):
+    if _is(p, Needles):
+        return _pair_time_needles
+    if _is(p, Spheres):
+        return _pair_time_spheres
+
+
+@njit(cache=True)
+def minimum_image(bk, x):
+    """Displacement ``x`` under the minimum-image convention of the orthorhombic box."""
+    b = bk.box
+    return (x[0] - b[0] * np.round(x[0] / b[0]), x[1] - b[1] * np.round(x[1] / b[1]),
+            x[2] - b[2] * np.round(x[2] / b[2]))
+
+
+def _collide_needles(p, bk, i, j, restitution):
+    r12 = minimum_image(bk, sub(row(p.pos, i), row(p.pos, j)))
+    v1, v2 = row(p.vel, i), row(p.vel, j)
+    u1, u2 = row(p.axis, i), row(p.axis, j)
+    w1, w2 = row(p.angular_velocity, i), row(p.angular_velocity, j)
+    a, n, s1, s2, _, _ = nk.collision_impulse(
+        r12, v1, v2, u1, u2, w1, w2, p.mass[i], p.mass[j], p.inertia[i], p.inertia[j],
+        restitution)
+    v1, v2, w1, w2 = nk.after_impulse(a, n, s1, s2, v1, v2, u1, u2, w1, w2,
+                                      p.mass[i], p.mass[j], p.inertia[i], p.inertia[j])
+    store(p.vel, i, v1)
+    store(p.vel, j, v2)
+    store(p.angular_velocity, i, w1)
+    store(p.angular_velocity, j, w2)
+
+
+def _collide_spheres(p, bk, i, j, restitution):
+    r12 = minimum_image(bk, sub(row(p.pos, i), row(p.pos, j)))
+    a, n, _, _ = sk.collision_impulse(r12, row(p.vel, i), row(p.vel, j), p.mass[i],
+                                      p.mass[j], restitution)
+    store(p.vel, i, axpy(a / p.mass[i], n, row(p.vel, i)))
+    store(p.vel, j, axpy(-a / p.mass[j], n, row(p.vel, j)))
+
+
+@overload(collide, jit_options={"cache": True}, inline="always")
+def _ov_collide(p, bk, i, j, restitution):
+    if _is(p, Needles):
+        return _collide_needles
+    if _is(p, Spheres):
+        return _collide_spheres
+
+
+# ---------------------------------------------------------------------------------------
+# cells, tournament tree, prediction: the same for every kind of particle
+
+
+@njit(cache=True, inline="always")
+def _cell_coords(bk, c):
+    nx = bk.ncell[0]
+    ny = bk.ncell[1]
+    return c % nx, (c // nx) % ny, c // (nx * ny)
+
+
+@njit(cache=True, inline="always")
+def _cell_flat(bk, cx, cy, cz):
+    return cx + bk.ncell[0] * (cy + bk.ncell[1] * cz)
+
+
+@njit(cache=True)
+def _cell_insert(bk, i, c):
+    bk.cell[i] = c
+    h = bk.head[c]
+    bk.nxt[i] = h
+    bk.prv[i] = -1
+    if h >= 0:
+        bk.prv[h] = i
+    bk.head[c] = i
+
+
+@njit(cache=True)
+def _cell_remove(bk, i):
+    c = bk.cell[i]
+    a = bk.prv[i]
+    b = bk.nxt[i]
+    if a >= 0:
+        bk.nxt[a] = b
+    else:
+        bk.head[c] = b
+    if b >= 0:
+        bk.prv[b] = a
+
+
+@njit(cache=True)
+def _crossing(p, bk, i, now):
+    """Time and direction (``2*dim + (0 up | 1 down)``) of ``i`` leaving its cell."""
+    cc = _cell_coords(bk, bk.cell[i])
+    best = np.inf
+    direction = -1
+    for k in range(3):
+        vk = p.vel[i, k]
+        if vk > 0.0:
+            dt = ((cc[k] + 1) * bk.cell_size[k] - p.pos[i, k]) / vk
+            d = 2 * k
+        elif vk < 0.0:
+            dt = (cc[k] * bk.cell_size[k] - p.pos[i, k]) / vk
+            d = 2 * k + 1
+        else:
+            continue
+        if dt < best:
+            best = dt
+            direction = d
+    return now + max(best, 0.0), direction
+
+
+@njit(cache=True)
+def _tree_update(bk, i):
+    leaves = bk.tree.shape[0] // 2
+    node = (leaves + i) // 2
+    t = bk.ev_time
+    while node >= 1:
+        a = bk.tree[2 * node]
+        b = bk.tree[2 * node + 1]
+        bk.tree[node] = a if t[a] <= t[b] else b
+        node //= 2
+
+
+@njit(cache=True)
+def _tree_build(bk):
+    leaves = bk.tree.shape[0] // 2
+    t = bk.ev_time
+    for k in range(leaves):
+        bk.tree[leaves + k] = k
+    for node in range(leaves - 1, 0, -1):
+        a = bk.tree[2 * node]
+        b = bk.tree[2 * node + 1]
+        bk.tree[node] = a if t[a] <= t[b] else b
+
+
+@njit(cache=True)
+def _predict(p, bk, i, now, update_tree):
+    """Full prediction for ``i`` at ``now``: its cell crossing and earliest collision."""
+    move_to(p, i, now)
+    t_cross, direction = _crossing(p, bk, i, now)
+    best = t_cross
+    partner = -1
+    cx, cy, cz = _cell_coords(bk, bk.cell[i])
+    nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
+    for dz in range(-1, 2):
+        z = cz + dz
+        sz = 0.0
+        if z < 0:
+            z += nz
+            sz = -bk.box[2]
+        elif z >= nz:
+            z -= nz
+            sz = bk.box[2]
+        for dy in range(-1, 2):
+            y = cy + dy
+            sy = 0.0
+            if y < 0:
+                y += ny
+                sy = -bk.box[1]
+            elif y >= ny:
+                y -= ny
+                sy = bk.box[1]
+            for dx in range(-1, 2):
+                x = cx + dx
+                sx = 0.0
+                if x < 0:
+                    x += nx
+                    sx = -bk.box[0]
+                elif x >= nx:
+                    x -= nx
+                    sx = bk.box[0]
+                shift = (sx, sy, sz)
+                j = bk.head[_cell_flat(bk, x, y, z)]
+                while j >= 0:
+                    if j != i:
+                        t = pair_time(p, bk, i, j, shift, now, best)
+                        if t < best:
+                            best = t
+                            partner = j
+                    j = bk.nxt[j]
+    bk.cross_time[i] = t_cross
+    bk.cross_dir[i] = direction
+    bk.ev_time[i] = best
+    if partner >= 0:
+        bk.ev_kind[i] = COLLISION
+        bk.ev_partner[i] = partner
+        bk.ev_pcount[i] = bk.coll_count[partner]
+    else:
+        bk.ev_kind[i] = CROSSING if direction >= 0 else NO_EVENT
+        bk.ev_partner[i] = -1
+    if update_tree:
+        _tree_update(bk, i)
+
+
+@njit(cache=True)
+def _cross_cell(p, bk, i, now):
+    move_to(p, i, now)
+    d = bk.cross_dir[i]
+    k = d // 2
+    step = 1 if d % 2 == 0 else -1
+    cx, cy, cz = _cell_coords(bk, bk.cell[i])
+    c = (cx, cy, cz)[k] + step
+    if c >= bk.ncell[k]:
+        c = 0
+        p.pos[i, k] -= bk.box[k]
+    elif c < 0:
+        c = bk.ncell[k] - 1
+        p.pos[i, k] += bk.box[k]
+    if k == 0:
+        cx = c
+    elif k == 1:
+        cy = c
+    else:
+        cz = c
+    _cell_remove(bk, i)
+    _cell_insert(bk, i, _cell_flat(bk, cx, cy, cz))
+
+
+@njit(cache=True)
+def initialise(p, bk):
+    """Place every particle in its cell, predict every event and build the tree.
+
+    Positions must be wrapped into the box and all ``tref`` equal to 0.
+    """
+    n = p.pos.shape[0]
+    bk.head[:] = -1
+    for i in range(n):
+        c = np.empty(3, np.int64)
+        for k in range(3):
+            c[k] = min(max(int(math.floor(p.pos[i, k] / bk.cell_size[k])), 0),
+                       bk.ncell[k] - 1)
+        _cell_insert(bk, i, _cell_flat(bk, c[0], c[1], c[2]))
+    for i in range(n):
+        _predict(p, bk, i, 0.0, False)
+    _tree_build(bk)
+
+
+@njit(cache=True)
+def synchronise(p, bk, t):
+    """Move every particle to ``t`` and make ``t`` the new zero of the clock."""
+    n = p.pos.shape[0]
+    for i in range(n):
+        move_to(p, i, t)
+        p.tref[i] = 0.0
+    for i in range(n):
+        bk.ev_time[i] -= t
+        bk.cross_time[i] -= t
+        bk.tlast[i] -= t
+    bk.now[0] -= t
+    bk.now[1] = t
+
+
+@njit(cache=True)
+def advance(p, bk, t_stop, collision_stop, max_events):
+    """Process events up to time ``t_stop`` or collision count ``collision_stop``.
+
+    Returns a status code: ``REACHED_TIME`` (every particle synchronised to ``t_stop``,
+    which becomes the clock's zero), ``REACHED_COLLISIONS`` (synchronised to the time of
+    that collision), ``EVENT_BUDGET`` (``max_events`` processed; call again) or
+    ``NO_MORE_EVENTS`` (nothing will ever happen and ``t_stop`` is infinite).
+    """
+    restitution = bk.params[P_RESTITUTION]
+    t_c = bk.params[P_COLLISION_TIME]
+    ctr = bk.counters
+    for _ in range(max_events):
+        i = bk.tree[1]
+        t = bk.ev_time[i]
+        if t > t_stop:
+            synchronise(p, bk, t_stop)
+            return REACHED_TIME
+        if t == np.inf:
+            return NO_MORE_EVENTS
+        bk.now[0] = t
+        ctr[C_EVENTS] += 1
+        kind = bk.ev_kind[i]
+        if kind == CROSSING:
+            ctr[C_CROSSINGS] += 1
+            _cross_cell(p, bk, i, t)
+            _predict(p, bk, i, t, True)
+        elif kind == COLLISION:
+            j = bk.ev_partner[i]
+            if bk.coll_count[j] != bk.ev_pcount[i]:
+                # the partner changed course since the prediction
+                ctr[C_INVALID] += 1
+                _predict(p, bk, i, t, True)
+                continue
+            move_to(p, i, t)
+            move_to(p, j, t)
+            e = restitution
+            if t - bk.tlast[i] < t_c or t - bk.tlast[j] < t_c:
+                e = 1.0  # TC model: a collision this soon after the last one is elastic
+                ctr[C_TC_ELASTIC] += 1
+            collide(p, bk, i, j, e)
+            bk.coll_count[i] += 1
+            bk.coll_count[j] += 1
+            bk.tlast[i] = t
+            bk.tlast[j] = t
+            bk.last_partner[i] = j
+            bk.last_partner[j] = i
+            ctr[C_COLLISIONS] += 1
+            _predict(p, bk, i, t, True)
+            _predict(p, bk, j, t, True)
+            if ctr[C_COLLISIONS] >= collision_stop:
+                synchronise(p, bk, t)
+                return REACHED_COLLISIONS
+        else:
+            bk.ev_time[i] = np.inf
+            _tree_update(bk, i)
+    return EVENT_BUDGET
+
+
+# ---------------------------------------------------------------------------------------
+# the Python-side handle
+
+
+def _next_pow2(n):
+    p = 1
+    while p < n:
+        p *= 2
+    return p
+
+
+class EventEngine:
+    """Owns the compiled state of one scene and advances it.
+
+    Parameters
+    ----------
+    particles : Needles or Spheres
+        Particle arrays (copied), positions wrapped into the box.
+    box : array_like (3,)
+        Orthorhombic box lengths.
+    restitution : float
+        Normal restitution ``e`` in ``[0, 1]``.
+    collision_time : float
+        TC-model time ``t_c``: a collision less than ``t_c`` after either particle's
+        previous one is elastic.
+    graze : float
+        Smallest step of the needle contact search, relative (see
+        ``needle_kernels.contact_time``).
+    time : float
+        Simulation time of the initial state.
+    collisions : int
+        Collisions counted before the initial state (a resumed run).
+    """
+
+    def __init__(self, particles, box, *, restitution, collision_time, graze, time=0.0,
+                 collisions=0):
+        n = particles.pos.shape[0]
+        self.particles = type(particles)(*[np.array(a, dtype=np.float64) for a in particles])
+        box = np.asarray(box, dtype=np.float64)
+        reach = (particles.length.max() if isinstance(particles, Needles)
+                 else particles.diameter.max())
+        ncell = np.maximum(np.floor(box / reach).astype(np.int64), 1)
+        leaves = _next_pow2(max(n, 2))
+        self.book = Book(
+            box=box,
+            ncell=ncell,
+            cell_size=box / ncell,
+            cell=np.zeros(n, np.int64),
+            head=np.full(int(np.prod(ncell)), -1, np.int64),
+            nxt=np.full(n, -1, np.int64),
+            prv=np.full(n, -1, np.int64),
+            ev_time=np.full(leaves, np.inf),
+            ev_kind=np.zeros(n, np.int64),
+            ev_partner=np.full(n, -1, np.int64),
+            ev_pcount=np.zeros(n, np.int64),
+            cross_time=np.full(n, np.inf),
+            cross_dir=np.full(n, -1, np.int64),
+            coll_count=np.zeros(n, np.int64),
+            tlast=np.full(n, -np.inf),
+            last_partner=np.full(n, -1, np.int64),
+            tree=np.zeros(2 * leaves, np.int64),
+            counters=np.zeros(N_COUNTERS, np.int64),
+            params=np.array([restitution, collision_time, graze], dtype=np.float64),
+            now=np.zeros(2),
+        )
+        self.book.counters[C_COLLISIONS] = collisions
+        self.particles.pos[:] %= box
+        self.particles.tref[:] = 0.0
+        self.clock = float(time)
+        initialise(self.particles, self.book)
+
+    @property
+    def time(self):
+        """Simulation time of the synchronised state."""
+        return self.clock
+
+    @property
+    def collisions(self):
+        return int(self.book.counters[C_COLLISIONS])
+
+    def counters(self):
+        """Event statistics since the start: a dict of integers."""
+        c = self.book.counters
+        return {"collisions": int(c[C_COLLISIONS]), "events": int(c[C_EVENTS]),
+                "crossings": int(c[C_CROSSINGS]), "invalidated": int(c[C_INVALID]),
+                "tc_elastic": int(c[C_TC_ELASTIC]), "search_failures": int(c[C_SEARCH_FAIL])}
+
+    def advance(self, time=np.inf, collisions=None, max_events=200_000):
+        """Process events towards ``time`` (absolute) or a total collision count.
+
+        Returns ``advance``'s status code. On ``EVENT_BUDGET`` the state is consistent but
+        not synchronised; call again.
+        """
+        stop = np.iinfo(np.int64).max if collisions is None else int(collisions)
+        status = advance(self.particles, self.book, time - self.clock, stop, max_events)
+        if status == REACHED_TIME:
+            self.clock = float(time)
+        elif status == REACHED_COLLISIONS:
+            self.clock += float(self.book.now[1])
+        return status
+
+    def synchronise(self):
+        """Bring every particle to the time of the last processed event (after an
+        interruption between event budgets)."""
+        t = float(self.book.now[0])
+        synchronise(self.particles, self.book, t)
+        self.clock += t

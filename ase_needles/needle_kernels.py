@@ -1,0 +1,289 @@
+"""Compiled kernels for smooth inelastic hard needles (infinitely thin rods).
+
+Small pure functions on 3-tuples (``vec``): free flight of a rigid rod, the contact
+function of two rods and its derivative bounds, the contact-time search, and the smooth
+collision rule. Notation follows ``physics.md``: ``r`` centre, ``v`` velocity, ``u`` unit
+axis, ``w`` angular velocity (perpendicular to ``u``), ``s1, s2`` the positions of the
+closest points of the two lines along the rods.
+
+The search (``contact_time``) is conservative advancement on
+``f(t) = r12(t) . (u1(t) x u2(t))``: inside the bounding-sphere window ``|r12| <= R`` the
+second derivative obeys ``|f''| <= F2 = 2 |v12| W + R W**2`` with ``W = |w1| + |w2|``, so a
+step that keeps the quadratic lower bound of ``|f|`` positive cannot skip a root; where the
+quadratic upper bound reaches zero before its vertex a root is bracketed and ``f`` is
+monotone there, and it is refined by safeguarded Newton to round-off.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .vec import axpy, cross, dot, norm, scale, sub
+
+#: Give up a single pair search after this many steps (counted as a search failure).
+MAX_SEARCH_STEPS = 100_000
+
+
+@njit(cache=True)
+def rotation_frame(u, w):
+    """``(p, |w|)`` with ``p = w/|w| x u``, so that ``u(t) = u cos(|w| t) + p sin(|w| t)``."""
+    wn = norm(w)
+    if wn == 0.0:
+        return (0.0, 0.0, 0.0), 0.0
+    return scale(1.0 / wn, cross(w, u)), wn
+
+
+@njit(cache=True)
+def rotate_axis(u, w, dt):
+    """Axis after free rotation for a time ``dt``, renormalised against drift."""
+    p, wn = rotation_frame(u, w)
+    if wn == 0.0 or dt == 0.0:
+        return u
+    c = math.cos(wn * dt)
+    s = math.sin(wn * dt)
+    x = axpy(c, u, scale(s, p))
+    return scale(1.0 / norm(x), x)
+
+
+@njit(cache=True)
+def closest_points(r12, u1, u2):
+    """Parameters ``s1, s2`` of the closest points of the lines through two rods.
+
+    Returns ``inf`` for parallel lines, which never count as a contact.
+    """
+    c = dot(u1, u2)
+    denom = 1.0 - c * c
+    if denom <= 0.0:
+        return np.inf, np.inf
+    a = dot(r12, u1)
+    b = dot(r12, u2)
+    return (c * b - a) / denom, (b - c * a) / denom
+
+
+@njit(cache=True)
+def _axes_at(tau, u1, p1, w1, u2, p2, w2):
+    c1 = math.cos(w1 * tau)
+    s1 = math.sin(w1 * tau)
+    c2 = math.cos(w2 * tau)
+    s2 = math.sin(w2 * tau)
+    a = axpy(c1, u1, scale(s1, p1))
+    b = axpy(c2, u2, scale(s2, p2))
+    da = scale(w1, sub(scale(c1, p1), scale(s1, u1)))
+    db = scale(w2, sub(scale(c2, p2), scale(s2, u2)))
+    return a, b, da, db
+
+
+@njit(cache=True)
+def _contact_function(tau, r, v, u1, p1, w1, u2, p2, w2):
+    """``f`` and ``f'`` at time ``tau`` after the reference state of the pair."""
+    a, b, da, db = _axes_at(tau, u1, p1, w1, u2, p2, w2)
+    x = axpy(tau, v, r)
+    n = cross(a, b)
+    f = dot(x, n)
+    fp = dot(v, n) + dot(x, cross(da, b)) + dot(x, cross(a, db))
+    return f, fp
+
+
+@njit(cache=True)
+def _valid_contact(tau, r, v, u1, p1, w1, u2, p2, w2, length1, length2):
+    """Whether the lines meet inside both rods at ``tau``."""
+    a, b, _, _ = _axes_at(tau, u1, p1, w1, u2, p2, w2)
+    s1, s2 = closest_points(axpy(tau, v, r), a, b)
+    return abs(s1) <= 0.5 * length1 and abs(s2) <= 0.5 * length2
+
+
+@njit(cache=True)
+def _sign(x):
+    return 1.0 if x >= 0.0 else -1.0
+
+
+@njit(cache=True)
+def _refine(lo, hi, x, side, r, v, u1, p1, w1, u2, p2, w2):
+    """Root of ``f`` in ``[lo, hi]`` (``side*f(lo) >= 0 >= side*f(hi)``), starting at ``x``.
+
+    Safeguarded Newton to round-off. Returns the last point found on the approach side,
+    so that after the collision the pair has not crossed the contact plane.
+    """
+    for _ in range(200):
+        f, fp = _contact_function(x, r, v, u1, p1, w1, u2, p2, w2)
+        if f == 0.0:
+            return x
+        if side * f > 0.0:
+            lo = x
+        else:
+            hi = x
+        if hi - lo <= 4.0e-16 * max(abs(lo), abs(hi)) + 1.0e-300:
+            break
+        xn = x - f / fp if fp != 0.0 else x
+        if not (lo < xn < hi):
+            xn = 0.5 * (lo + hi)
+        if abs(xn - x) <= 2.0e-16 * abs(x) + 1.0e-300:
+            break
+        x = xn
+    return lo
+
+
+@njit(cache=True)
+def window(r, v, reach):
+    """Interval ``(tau_in, tau_out)`` where ``|r + v tau| <= reach``; empty as ``(inf, inf)``."""
+    vv = dot(v, v)
+    b = dot(r, v)
+    c0 = dot(r, r) - reach * reach
+    if vv == 0.0:
+        if c0 > 0.0:
+            return np.inf, np.inf
+        return -np.inf, np.inf
+    disc = b * b - vv * c0
+    if disc <= 0.0:
+        return np.inf, np.inf
+    sq = math.sqrt(disc)
+    # the two roots in the forms without cancellation
+    if b < 0.0:
+        t_in = (-b - sq) / vv
+        t_out = c0 / (vv * t_in) if t_in != 0.0 else (-b + sq) / vv
+    else:
+        t_out = (-b + sq) / vv
+        t_in = c0 / (vv * t_out) if t_out != 0.0 else (-b - sq) / vv
+    return t_in, t_out
+
+
+@njit(cache=True)
+def contact_time(r, v, u1, om1, u2, om2, length1, length2, tau_start, tau_end, graze):
+    """Earliest contact of two free-flying needles in ``[tau_start, tau_end)``.
+
+    Parameters
+    ----------
+    r, v : tuple of 3 floats
+        Relative centre position ``r1 - r2`` (periodic image already chosen) and relative
+        velocity at ``tau = 0``.
+    u1, om1, u2, om2 : tuple of 3 floats
+        Axes and angular velocities at ``tau = 0``.
+    length1, length2 : float
+        Rod lengths.
+    tau_start, tau_end : float
+        Search interval, relative to ``tau = 0``.
+    graze : float
+        Smallest step of the search, as a fraction of ``R / max|f'|`` with ``R`` the mean
+        half-length: grazing contacts shallower than about ``graze**2 R`` may be passed over.
+
+    Returns
+    -------
+    tau : float
+        Contact time, ``inf`` if there is none in the interval.
+    status : int
+        0 normal, 1 the search hit ``MAX_SEARCH_STEPS`` (counted by the engine).
+    """
+    reach = 0.5 * (length1 + length2)
+    t_in, t_out = window(r, v, reach)
+    lo = max(t_in, tau_start)
+    hi = min(t_out, tau_end)
+    if not lo < hi:
+        return np.inf, 0
+
+    p1, w1 = rotation_frame(u1, om1)
+    p2, w2 = rotation_frame(u2, om2)
+    wsum = w1 + w2
+    speed = norm(v)
+    f2max = 2.0 * speed * wsum + reach * wsum * wsum
+    min_step = graze * 0.5 * reach / (speed + reach * wsum + 1e-300)
+
+    t = lo
+    f, fp = _contact_function(t, r, v, u1, p1, w1, u2, p2, w2)
+    if f2max == 0.0:
+        # no rotation: f is linear in time, solve directly
+        if f * fp >= 0.0:
+            return np.inf, 0
+        root = t - f / fp
+        if root < hi and _valid_contact(root, r, v, u1, p1, w1, u2, p2, w2, length1, length2):
+            return root, 0
+        return np.inf, 0
+
+    for _ in range(MAX_SEARCH_STEPS):
+        side = _sign(f) if f != 0.0 else _sign(fp)
+        h = side * f
+        hp = side * fp
+        if hp < 0.0:
+            # largest step keeping the lower bound h + hp dt - F2 dt^2/2 positive
+            step = 2.0 * h / (math.sqrt(hp * hp + 2.0 * f2max * h) - hp)
+            d2 = hp * hp - 2.0 * f2max * h
+            if d2 >= 0.0:
+                # the upper bound h + hp dt + F2 dt^2/2 reaches zero before its vertex:
+                # a root is bracketed and f is monotone up to there
+                t_hit = t + 2.0 * h / (math.sqrt(d2) - hp)
+                bnd = min(t_hit, hi)
+                f_bnd, _ = _contact_function(bnd, r, v, u1, p1, w1, u2, p2, w2)
+                if side * f_bnd > 0.0 and bnd >= hi:
+                    return np.inf, 0  # monotone and still on this side at the window's end
+                if side * f_bnd <= 0.0:
+                    root = _refine(t, bnd, min(t + step, bnd), side,
+                                   r, v, u1, p1, w1, u2, p2, w2)
+                    if _valid_contact(root, r, v, u1, p1, w1, u2, p2, w2, length1, length2):
+                        return root, 0
+                    # the lines cross away from the rods; the next root is at least
+                    # 2|f'|/F2 later
+                    _, fp_root = _contact_function(root, r, v, u1, p1, w1, u2, p2, w2)
+                    t = root + max(2.0 * abs(fp_root) / f2max, min_step)
+                    if t >= hi:
+                        return np.inf, 0
+                    f, fp = _contact_function(t, r, v, u1, p1, w1, u2, p2, w2)
+                    continue
+        else:
+            step = (hp + math.sqrt(hp * hp + 2.0 * f2max * h)) / f2max
+        step = max(step, min_step)
+        t_new = min(t + step, hi)
+        f_new, fp_new = _contact_function(t_new, r, v, u1, p1, w1, u2, p2, w2)
+        if side * f_new < 0.0:
+            # a sign change within a forced minimum step (or the window's last stretch)
+            root = _refine(t, t_new, t, side, r, v, u1, p1, w1, u2, p2, w2)
+            if _valid_contact(root, r, v, u1, p1, w1, u2, p2, w2, length1, length2):
+                return root, 0
+        if t_new >= hi:
+            return np.inf, 0
+        t = t_new
+        f = f_new
+        fp = fp_new
+    return np.inf, 1
+
+
+@njit(cache=True)
+def contact_slope_bound(r, v, u1, om1, u2, om2, length1, length2):
+    """``(|f'|, F2)`` at ``tau = 0``: after a collision the next root is ``2|f'|/F2`` away."""
+    p1, w1 = rotation_frame(u1, om1)
+    p2, w2 = rotation_frame(u2, om2)
+    _, fp = _contact_function(0.0, r, v, u1, p1, w1, u2, p2, w2)
+    wsum = w1 + w2
+    reach = 0.5 * (length1 + length2)
+    return abs(fp), 2.0 * norm(v) * wsum + reach * wsum * wsum
+
+
+@njit(cache=True)
+def collision_impulse(r12, v1, v2, u1, u2, om1, om2, mass1, mass2, inertia1, inertia2,
+                      restitution):
+    """Smooth-needle collision at contact (physics.md section 1).
+
+    Returns the impulse ``a`` along the unit normal ``n = u1 x u2/|u1 x u2|`` (on needle
+    1; ``-a n`` on needle 2), ``n``, the contact parameters ``s1, s2``, the normal
+    relative velocity ``V . n`` of the contact points and the effective inverse mass
+    ``1/m1 + 1/m2 + s1^2/I1 + s2^2/I2``.
+    """
+    s1, s2 = closest_points(r12, u1, u2)
+    n = cross(u1, u2)
+    n = scale(1.0 / norm(n), n)
+    # contact-point velocities v + s (w x u)
+    rel = sub(axpy(s1, cross(om1, u1), v1), axpy(s2, cross(om2, u2), v2))
+    vn = dot(rel, n)
+    eff = 1.0 / mass1 + 1.0 / mass2 + s1 * s1 / inertia1 + s2 * s2 / inertia2
+    a = -(1.0 + restitution) * vn / eff
+    return a, n, s1, s2, vn, eff
+
+
+@njit(cache=True)
+def after_impulse(a, n, s1, s2, v1, v2, u1, u2, om1, om2, mass1, mass2, inertia1, inertia2):
+    """Velocities and angular velocities ``(v1', v2', w1', w2')`` after the impulse."""
+    j = scale(a, n)
+    v1n = axpy(1.0 / mass1, j, v1)
+    v2n = axpy(-1.0 / mass2, j, v2)
+    om1n = axpy(s1 / inertia1, cross(u1, j), om1)
+    om2n = axpy(-s2 / inertia2, cross(u2, j), om2)
+    return v1n, v2n, om1n, om2n

@@ -1,0 +1,324 @@
+"""Scenes: ASE ``Atoms`` carrying the state of needles or spheres, and their validation.
+
+A scene is any periodic, orthorhombic ``Atoms`` with positions, momenta and masses as ASE
+keeps them, plus per-particle arrays:
+
+- needles: ``axis`` (unit vectors, ``(N, 3)``), ``angular_velocity`` (``(N, 3)``,
+  perpendicular to the axis), ``length`` and ``inertia`` (``(N,)``);
+- spheres: ``diameter`` (``(N,)``).
+
+These array names are public API: the trajectory files and every reader rely on them.
+Units are reduced: lengths, masses and energies as the user gives them; temperatures are
+energies (ASE's Kelvin conversion is not used).
+"""
+
+import math
+
+import numpy as np
+from ase import Atoms
+from numba import njit
+
+NEEDLE_ARRAYS = ("axis", "angular_velocity", "length", "inertia")
+SPHERE_ARRAYS = ("diameter",)
+#: tolerance for "unit" axes and "perpendicular" angular velocities
+ORTHONORMAL_TOLERANCE = 1e-9
+#: chemical symbol given to particles: not an element, so no viewer guesses chemistry
+SYMBOL = "X"
+
+
+def needle_gas(n, density, *, length=1.0, mass=1.0, k=6.0, temperature=1.0,
+               rot_temperature=None, seed=None):
+    """A homogeneous, isotropic gas of ``n`` needles in a cubic periodic box.
+
+    Parameters
+    ----------
+    n : int
+        Number of needles.
+    density : float
+        Reduced number density ``n L^3``; the box side is ``length * (n/density)**(1/3)``.
+    length, mass : float
+        Needle length ``L`` and mass ``m``.
+    k : float
+        Mass distribution ``k = m L^2 / (2 I)``: 6 for a uniform rod, 2 for a dumbbell
+        (the smallest possible value), larger for mass concentrated at the centre.
+    temperature : float
+        Translational temperature ``T_tr = m <v^2> / 3`` (an energy).
+    rot_temperature : float, optional
+        Rotational temperature ``T_rot = I <w^2> / 2``; defaults to ``temperature``.
+        0 starts every needle without rotation (the paper's Fig. 2).
+    seed : int or numpy.random.Generator, optional
+        Random seed.
+
+    Returns
+    -------
+    ase.Atoms
+        Centres uniform in the box, axes isotropic, Gaussian velocities with zero total
+        momentum and angular velocities perpendicular to the axes, both rescaled so the
+        instantaneous temperatures equal the requested ones exactly.
+    """
+    _require_positive("n", n)
+    _require_positive("density", density)
+    _require_positive("length", length)
+    _require_positive("mass", mass)
+    if not (k >= 2.0 and math.isfinite(k)):
+        raise ValueError(f"k = m L^2/(2 I) must be finite and at least 2 (a dumbbell), got {k}")
+    if rot_temperature is None:
+        rot_temperature = temperature
+    _require_nonnegative("temperature", temperature)
+    _require_nonnegative("rot_temperature", rot_temperature)
+    rng = np.random.default_rng(seed)
+    side = length * (n / density) ** (1.0 / 3.0)
+    inertia = mass * length**2 / (2.0 * k)
+
+    positions = rng.uniform(0.0, side, size=(n, 3))
+    axis = rng.normal(size=(n, 3))
+    axis /= np.linalg.norm(axis, axis=1)[:, None]
+    velocities = _thermal_velocities(rng, n, mass, temperature)
+    g = rng.normal(size=(n, 3))
+    omega = g - np.sum(g * axis, axis=1)[:, None] * axis
+    e_rot = 0.5 * inertia * np.sum(omega**2)
+    omega *= math.sqrt(rot_temperature * n / e_rot) if e_rot > 0 else 0.0
+
+    atoms = Atoms(SYMBOL * n if n else "", positions=positions, cell=[side] * 3, pbc=True)
+    atoms.set_masses(np.full(n, float(mass)))
+    atoms.set_velocities(velocities)
+    atoms.set_array("axis", axis)
+    atoms.set_array("angular_velocity", omega)
+    atoms.set_array("length", np.full(n, float(length)))
+    atoms.set_array("inertia", np.full(n, inertia))
+    return atoms
+
+
+def sphere_gas(n, packing_fraction, *, diameter=1.0, mass=1.0, temperature=1.0, seed=None):
+    """A homogeneous fluid of ``n`` non-overlapping hard spheres in a cubic periodic box.
+
+    Spheres start on a face-centred cubic lattice (vacancies chosen at random) that is
+    melted by hard-sphere Monte Carlo, so any packing fraction up to 0.45 (below
+    freezing, 0.494) is reached in well under a second for ``n = 10**4``.
+
+    Parameters
+    ----------
+    n : int
+        Number of spheres.
+    packing_fraction : float
+        ``phi = n pi sigma^3 / (6 V)``, in ``(0, 0.45]``.
+    diameter, mass : float
+        Sphere diameter ``sigma`` and mass.
+    temperature : float
+        ``T = m <v^2> / 3`` (an energy); velocities are Gaussian, with zero total
+        momentum, rescaled to this temperature exactly.
+    seed : int or numpy.random.Generator, optional
+        Random seed.
+    """
+    _require_positive("n", n)
+    _require_positive("diameter", diameter)
+    _require_positive("mass", mass)
+    _require_nonnegative("temperature", temperature)
+    if not 0.0 < packing_fraction <= 0.45:
+        raise ValueError(f"packing_fraction must be in (0, 0.45], got {packing_fraction}")
+    rng = np.random.default_rng(seed)
+    side = (n * math.pi * diameter**3 / (6.0 * packing_fraction)) ** (1.0 / 3.0)
+    m = max(1, math.ceil((n / 4.0) ** (1.0 / 3.0)))
+    a = side / m
+    basis = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
+    grid = np.stack(np.meshgrid(*[np.arange(m)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+    sites = ((grid[:, None, :] + basis[None, :, :]).reshape(-1, 3) + 0.25) * a
+    positions = sites[rng.permutation(len(sites))[:n]].copy()
+    sweeps = 200
+    step = 0.3 * diameter
+    _melt(positions, side, diameter, step, sweeps, rng.integers(2**62))
+
+    atoms = Atoms(SYMBOL * n, positions=positions % side, cell=[side] * 3, pbc=True)
+    atoms.set_masses(np.full(n, float(mass)))
+    atoms.set_velocities(_thermal_velocities(rng, n, mass, temperature))
+    atoms.set_array("diameter", np.full(n, float(diameter)))
+    return atoms
+
+
+def _thermal_velocities(rng, n, mass, temperature):
+    v = rng.normal(size=(n, 3))
+    if n > 1:
+        v -= v.mean(axis=0)
+    e = np.sum(v**2)
+    if e > 0:
+        v *= math.sqrt(3.0 * n * temperature / (mass * e))
+    else:
+        v[:] = 0.0
+    return v
+
+
+@njit(cache=True)
+def _melt(pos, side, diameter, step, sweeps, seed):
+    """Hard-sphere Monte Carlo in place: random displacements, overlaps rejected."""
+    np.random.seed(seed)
+    n = pos.shape[0]
+    # cells large enough that a sweep's displacement cannot hide a neighbour
+    nc = max(1, int(side / (diameter + 2.0 * math.sqrt(3.0) * step)))
+    if nc < 3:
+        nc = 1
+    h = side / nc
+    head = np.empty(nc * nc * nc, np.int64)
+    nxt = np.empty(n, np.int64)
+    d2 = diameter * diameter
+    for _ in range(sweeps):
+        head[:] = -1
+        for i in range(n):
+            c = 0
+            for k in range(3):
+                pos[i, k] -= side * math.floor(pos[i, k] / side)
+                ck = min(int(pos[i, k] / h), nc - 1)
+                c = c * nc + ck
+            nxt[i] = head[c]
+            head[c] = i
+        for i in range(n):
+            trial = np.empty(3)
+            for k in range(3):
+                trial[k] = pos[i, k] + step * (2.0 * np.random.random() - 1.0)
+            ci = np.empty(3, np.int64)
+            for k in range(3):
+                ci[k] = min(int((trial[k] - side * math.floor(trial[k] / side)) / h), nc - 1)
+            ok = True
+            span = 1 if nc >= 3 else 0
+            for dx in range(-span, span + 1):
+                for dy in range(-span, span + 1):
+                    for dz in range(-span, span + 1):
+                        c = (((ci[0] + dx) % nc) * nc + (ci[1] + dy) % nc) * nc + (ci[2] + dz) % nc
+                        j = head[c]
+                        while j >= 0 and ok:
+                            if j != i:
+                                r2 = 0.0
+                                for k in range(3):
+                                    x = trial[k] - pos[j, k]
+                                    x -= side * round(x / side)
+                                    r2 += x * x
+                                if r2 < d2:
+                                    ok = False
+                            j = nxt[j]
+            if ok:
+                for k in range(3):
+                    pos[i, k] = trial[k]
+
+
+# ---------------------------------------------------------------------------------------
+# validation
+
+
+def scene_kind(atoms):
+    """Return ``"needles"`` or ``"spheres"``; raise ``ValueError`` naming any bad field.
+
+    Checks everything the engine relies on before any work starts: a periodic,
+    orthorhombic cell; finite positions, momenta and positive masses; unit axes and
+    angular velocities perpendicular to them, positive lengths and inertias (needles);
+    positive diameters and no overlapping pair (spheres).
+    """
+    has_needle = [name in atoms.arrays for name in NEEDLE_ARRAYS]
+    has_sphere = "diameter" in atoms.arrays
+    if any(has_needle) and has_sphere:
+        raise ValueError("atoms carry both needle arrays and 'diameter': a scene holds one kind")
+    if any(has_needle) and not all(has_needle):
+        missing = [nm for nm, h in zip(NEEDLE_ARRAYS, has_needle, strict=True) if not h]
+        raise ValueError(f"needle scene is missing the array(s) {missing}")
+    if not any(has_needle) and not has_sphere:
+        raise ValueError(
+            "atoms carry neither needle arrays ('axis', 'angular_velocity', 'length', "
+            "'inertia') nor 'diameter': use needle_gas() or sphere_gas(), or set them")
+    n = len(atoms)
+    if n < 1:
+        raise ValueError("atoms: a scene needs at least one particle")
+    _check_cell(atoms)
+    _check_finite("positions", atoms.positions, (n, 3))
+    _check_finite("momenta", atoms.get_momenta(), (n, 3))
+    masses = atoms.get_masses()
+    _check_finite("masses", masses, (n,))
+    if np.any(masses <= 0):
+        raise ValueError("masses must be positive")
+    if has_sphere:
+        d = atoms.arrays["diameter"]
+        _check_finite("diameter", d, (n,))
+        if np.any(d <= 0):
+            raise ValueError("diameter must be positive")
+        _check_range(atoms, d.max())
+        _check_sphere_overlaps(atoms)
+        return "spheres"
+    axis = atoms.arrays["axis"]
+    omega = atoms.arrays["angular_velocity"]
+    _check_finite("axis", axis, (n, 3))
+    _check_finite("angular_velocity", omega, (n, 3))
+    for name in ("length", "inertia"):
+        _check_finite(name, atoms.arrays[name], (n,))
+        if np.any(atoms.arrays[name] <= 0):
+            raise ValueError(f"{name} must be positive")
+    norm = np.linalg.norm(axis, axis=1)
+    bad = np.abs(norm - 1.0) > ORTHONORMAL_TOLERANCE
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise ValueError(f"axis must hold unit vectors; needle {i} has |axis| = {norm[i]!r}")
+    along = np.abs(np.sum(axis * omega, axis=1))
+    scale = np.linalg.norm(omega, axis=1)
+    bad = along > ORTHONORMAL_TOLERANCE * scale
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise ValueError(
+            "angular_velocity must be perpendicular to axis (a thin rod has no spin about "
+            f"its own axis); needle {i} has angular_velocity . axis = {along[i]!r}")
+    _check_range(atoms, atoms.arrays["length"].max())
+    return "needles"
+
+
+def _check_cell(atoms):
+    if not np.all(atoms.pbc):
+        raise ValueError(f"cell must be periodic in all three directions, got pbc={atoms.pbc}")
+    cell = np.asarray(atoms.cell)
+    if not np.all(np.isfinite(cell)):
+        raise ValueError("cell must be finite")
+    if np.any(np.abs(cell - np.diag(np.diag(cell))) > 0):
+        raise ValueError("cell must be orthorhombic (a diagonal matrix): skewed cells are "
+                         "not supported by the engine")
+    if np.any(np.diag(cell) <= 0):
+        raise ValueError(f"cell lengths must be positive, got {np.diag(cell)}")
+
+
+def _check_range(atoms, reach):
+    lengths = np.diag(np.asarray(atoms.cell))
+    if np.any(lengths < 3.0 * reach):
+        raise ValueError(
+            f"cell lengths {lengths} must be at least 3 times the interaction range {reach} "
+            "(needle length or sphere diameter), so that linked cells can hold it")
+
+
+def _check_finite(name, value, shape):
+    value = np.asarray(value)
+    if value.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {value.shape}")
+    if not np.all(np.isfinite(value)):
+        raise ValueError(f"{name} contains NaN or infinite values")
+
+
+def _check_sphere_overlaps(atoms, tolerance=1e-10):
+    from scipy.spatial import cKDTree
+
+    d = atoms.arrays["diameter"]
+    box = np.diag(np.asarray(atoms.cell))
+    tree = cKDTree(np.mod(atoms.positions, box), boxsize=box)
+    pairs = tree.query_pairs(d.max(), output_type="ndarray")
+    if len(pairs) == 0:
+        return
+    x = atoms.positions[pairs[:, 0]] - atoms.positions[pairs[:, 1]]
+    x -= box * np.round(x / box)
+    dist = np.linalg.norm(x, axis=1)
+    contact = 0.5 * (d[pairs[:, 0]] + d[pairs[:, 1]])
+    bad = dist < contact * (1.0 - tolerance)
+    if np.any(bad):
+        i, j = pairs[np.argmax(bad)]
+        raise ValueError(f"positions: spheres {i} and {j} overlap (distance "
+                         f"{dist[np.argmax(bad)]!r} < contact {contact[np.argmax(bad)]!r})")
+
+
+def _require_positive(name, value):
+    if not (value > 0 and math.isfinite(value)):
+        raise ValueError(f"{name} must be positive and finite, got {value}")
+
+
+def _require_nonnegative(name, value):
+    if not (value >= 0 and math.isfinite(value)):
+        raise ValueError(f"{name} must be non-negative and finite, got {value}")
