@@ -102,9 +102,11 @@ def _sign(x):
 def _refine(lo, hi, x, side, r, v, u1, p1, w1, u2, p2, w2):
     """Root of ``f`` in ``[lo, hi]`` (``side*f(lo) >= 0 >= side*f(hi)``), starting at ``x``.
 
-    Safeguarded Newton to round-off. Returns the last point found on the approach side,
-    so that after the collision the pair has not crossed the contact plane.
+    Newton steps where they shrink the bracket fast enough, bisection otherwise (as in
+    Numerical Recipes' ``rtsafe``), to round-off. Returns the bracket's end on the
+    approach side, so that after the collision the pair has not crossed the contact plane.
     """
+    dx_old = hi - lo
     for _ in range(200):
         f, fp = _contact_function(x, r, v, u1, p1, w1, u2, p2, w2)
         if f == 0.0:
@@ -113,12 +115,14 @@ def _refine(lo, hi, x, side, r, v, u1, p1, w1, u2, p2, w2):
             lo = x
         else:
             hi = x
-        if hi - lo <= 4.0e-16 * max(abs(lo), abs(hi)) + 1.0e-300:
+        width = hi - lo
+        if width <= 4.0e-16 * max(abs(lo), abs(hi)) + 1.0e-300:
             break
-        xn = x - f / fp if fp != 0.0 else x
-        if not (lo < xn < hi):
-            xn = 0.5 * (lo + hi)
-        if abs(xn - x) <= 2.0e-16 * abs(x) + 1.0e-300:
+        xn = x - f / fp if fp != 0.0 else lo - 1.0
+        if not (lo < xn < hi) or abs(2.0 * f) > abs(dx_old * fp):
+            xn = lo + 0.5 * width
+        dx_old = abs(xn - x)
+        if xn == x:
             break
         x = xn
     return lo

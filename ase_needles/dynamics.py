@@ -1,0 +1,411 @@
+"""``EventDrivenDynamics``: the ASE dynamics class of ase_needles.
+
+Follows ``ase.md.md.MolecularDynamics``: ``run(steps)`` and ``irun(steps)`` advance
+``steps * timestep``, ``attach(observer, interval)`` calls observers every ``interval``
+samples, ``get_time()`` gives the simulation time, and ``atoms`` is in sync with the
+engine at every sample. Between samples the engine processes every collision exactly;
+``timestep`` is only the sampling interval.
+
+Hard bodies have no forces and no potential energy, so the class does not ask a
+calculator for either: it overrides ``_refresh_properties`` and writes its own log lines
+and extended-XYZ frames. ``atoms.get_kinetic_energy()`` stays the translational energy
+(ASE's definition from the momenta); the rotational energy is ``rotational_energy(atoms)``.
+"""
+
+import math
+import sys
+
+import numpy as np
+from ase.md.md import MolecularDynamics
+from tqdm.auto import tqdm
+
+from . import engine as eng
+from . import theory
+from .analysis import rotational_energy, translational_energy
+from .io import ExtxyzWriter
+from .scene import scene_kind
+
+#: default TC-model time as a fraction of the initial mean free time
+COLLISION_TIME_FRACTION = 1e-3
+#: default smallest step of the needle contact search (see ``needle_kernels``)
+DEFAULT_GRAZE = 1e-9
+#: events processed between returns to Python (progress, Ctrl-C)
+EVENT_BUDGET = 500_000
+
+
+def mean_free_time(atoms, kind=None):
+    """Theory's mean free time of the scene at its current temperatures.
+
+    Needles: ``1/omega`` of ``theory.collision_frequency`` (exact for thin elastic rods);
+    spheres: the Enskog value. ``inf`` when nothing moves.
+    """
+    kind = kind or scene_kind(atoms)
+    a = atoms
+    arrays = dict(mass=a.get_masses(), vel=a.get_velocities())
+    if kind == "needles":
+        arrays.update(length=a.arrays["length"], inertia=a.arrays["inertia"],
+                      angular_velocity=a.arrays["angular_velocity"])
+    else:
+        arrays.update(diameter=a.arrays["diameter"])
+    return _mean_free_time(kind, a.get_volume(), **arrays)
+
+
+def _mean_free_time(kind, volume, *, mass, vel, length=None, inertia=None,
+                    angular_velocity=None, diameter=None):
+    n = len(mass)
+    m = float(np.mean(mass))
+    t_tr = float(np.sum(mass[:, None] * vel**2)) / (3.0 * n)
+    if t_tr <= 0:
+        return math.inf
+    if kind == "needles":
+        ell = float(np.mean(length))
+        t_rot = 0.5 * float(np.sum(inertia[:, None] * angular_velocity**2)) / n
+        omega = theory.collision_frequency(
+            t_tr, t_rot, k=m * ell**2 / (2.0 * float(np.mean(inertia))),
+            density=n * ell**3 / volume, length=ell, mass=m)
+    else:
+        d = float(np.mean(diameter))
+        omega = theory.enskog_collision_frequency(
+            t_tr, packing_fraction=n * math.pi * d**3 / (6.0 * volume), diameter=d, mass=m)
+    return 1.0 / omega
+
+
+class EventDrivenDynamics(MolecularDynamics):
+    """Exact event-driven dynamics of smooth inelastic hard needles or spheres.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        A scene (``needle_gas``, ``sphere_gas`` or any ``Atoms`` carrying the arrays of
+        ``ase_needles.scene``); validated before anything runs. A frame read back from a
+        trajectory continues the run: its ``info`` carries ``time`` and ``collisions``.
+    timestep : float
+        Sampling interval in simulation time (not an integration step).
+    restitution : float
+        Normal coefficient of restitution ``e`` in ``[0, 1]``.
+    trajectory : str or path, optional
+        Extended-XYZ file receiving every ``loginterval``-th sample at full precision,
+        flushed per frame.
+    logfile : str or file, optional
+        ``"-"`` for standard output. Columns: time, collisions per particle, ``E_tr`` and
+        ``E_rot`` per particle, ``T_tr/T_rot`` (rotation columns only for needles).
+    loginterval : int
+        Samples between log lines and trajectory frames.
+    collision_time : float, optional
+        TC-model time ``t_c`` (Luding & McNamara 1998): a collision less than ``t_c`` after
+        either partner's previous collision is elastic, which stops inelastic collapse.
+        Default (``None``): ``COLLISION_TIME_FRACTION`` (1e-3) of the current mean free
+        time, updated as the gas cools. A number fixes ``t_c``; 0 switches the model off
+        (a true collapse then ends only when the contact search's ``graze`` step skips a
+        contact).
+    graze : float
+        Smallest step of the needle contact search relative to ``R / max|f'|``; grazing
+        contacts shallower than about ``graze**2`` needle lengths may be passed over.
+    append_trajectory : bool
+        Append to an existing trajectory (a resumed run) instead of replacing it; the
+        initial state, which is the file's last frame, is then not written again.
+    progress : bool or None
+        Show a tqdm progress bar; ``None`` shows it only on a terminal.
+    """
+
+    def __init__(self, atoms, timestep, *, restitution, trajectory=None, logfile=None,
+                 loginterval=1, collision_time=None, graze=DEFAULT_GRAZE,
+                 append_trajectory=False, progress=None, **kwargs):
+        if not (isinstance(restitution, (int, float, np.floating)) and
+                0.0 <= restitution <= 1.0):
+            raise ValueError(f"restitution must be in [0, 1], got {restitution!r}")
+        if not (timestep > 0 and math.isfinite(timestep)):
+            raise ValueError(f"timestep must be positive and finite, got {timestep!r}")
+        if not (graze > 0 and math.isfinite(graze)):
+            raise ValueError(f"graze must be positive and finite, got {graze!r}")
+        if int(loginterval) < 1:
+            raise ValueError(f"loginterval must be a positive integer, got {loginterval!r}")
+        self.kind = scene_kind(atoms)
+        # None: t_c follows the current mean free time (see _update_collision_time)
+        self.adaptive_collision_time = collision_time is None
+        if collision_time is None:
+            collision_time = 0.0
+        if not (collision_time >= 0 and math.isfinite(collision_time)):
+            raise ValueError(f"collision_time must be non-negative and finite, "
+                             f"got {collision_time!r}")
+        super().__init__(atoms, timestep, trajectory=None, logfile=None,
+                         loginterval=loginterval, **kwargs)
+        self.restitution = float(restitution)
+        self.collision_time = float(collision_time)
+        self.graze = float(graze)
+        self.progress = progress
+        self.initial_energy = float(atoms.info.get("initial_energy", self._energy_of_atoms()))
+        self._build_engine()
+        self._update_collision_time()
+
+        self._skip_first_frame = bool(append_trajectory)
+        self.trajectory = None
+        if trajectory is not None:
+            self.trajectory = self.closelater(ExtxyzWriter(trajectory,
+                                                           append=append_trajectory))
+            self.attach(self.trajectory.write, loginterval, self.atoms)
+        self._log = None
+        if logfile is not None:
+            self._log = self.openfile(logfile, comm=self.comm, mode="a")
+            self._log_header_written = False
+            self.attach(self._write_log, loginterval)
+
+    # ------------------------------------------------------------------ engine and sync
+
+    def _energy_of_atoms(self):
+        e = translational_energy(self.atoms)
+        if self.kind == "needles":
+            e += rotational_energy(self.atoms)
+        return e
+
+    def _build_engine(self):
+        a = self.atoms
+        n = len(a)
+        vel = a.get_velocities()
+        if self.kind == "needles":
+            particles = eng.Needles(a.positions, vel, np.zeros(n), a.arrays["axis"],
+                                    a.arrays["angular_velocity"], a.arrays["length"],
+                                    a.get_masses(), a.arrays["inertia"])
+        else:
+            particles = eng.Spheres(a.positions, vel, np.zeros(n), a.arrays["diameter"],
+                                    a.get_masses())
+        self.engine = eng.EventEngine(
+            particles, np.diag(np.asarray(a.cell)), restitution=self.restitution,
+            collision_time=self.collision_time, graze=self.graze,
+            time=float(a.info.get("time", 0.0)), collisions=int(a.info.get("collisions", 0)))
+        self._sync_atoms()
+
+    def _sync_atoms(self):
+        """Write the engine's synchronised state into ``atoms``."""
+        p = self.engine.particles
+        a = self.atoms
+        a.set_positions(p.pos, apply_constraint=False)
+        a.set_momenta(p.vel * p.mass[:, None], apply_constraint=False)
+        if self.kind == "needles":
+            a.set_array("axis", p.axis.copy())
+            a.set_array("angular_velocity", p.angular_velocity.copy())
+        a.info["time"] = self.engine.time
+        a.info["collisions"] = self.engine.collisions
+        a.info["restitution"] = self.restitution
+        a.info["collision_time"] = self.collision_time
+        a.info["initial_energy"] = self.initial_energy
+        self._synced = self._fingerprint()
+
+    def _fingerprint(self):
+        a = self.atoms
+        parts = [a.positions, a.get_momenta(), a.get_masses(), np.asarray(a.cell)]
+        if self.kind == "needles":
+            parts += [a.arrays[k] for k in ("axis", "angular_velocity", "length", "inertia")]
+        else:
+            parts.append(a.arrays["diameter"])
+        return [np.array(x, copy=True) for x in parts]
+
+    def _pick_up_changes(self):
+        """Rebuild the engine if the user changed ``atoms`` since the last sample."""
+        now = self._fingerprint()
+        if len(now) != len(self._synced) or any(
+                x.shape != y.shape or not np.array_equal(x, y)
+                for x, y in zip(now, self._synced, strict=True)):
+            self.kind = scene_kind(self.atoms)
+            self._build_engine()
+
+    def _update_collision_time(self):
+        """Adaptive TC model: ``t_c`` a fixed fraction of the current mean free time.
+
+        Hard-core dynamics at constant ``e`` is scale-invariant (velocities times
+        ``lambda``, times over ``lambda``); a fixed ``t_c`` would break that and, as the
+        gas cools, make collapsing pairs rattle ever longer at gaps of ``t_c``. Only
+        velocities enter, and free flight does not change them, so this runs between
+        event budgets without synchronising.
+        """
+        if not self.adaptive_collision_time:
+            return
+        p = self.engine.particles
+        arrays = dict(mass=p.mass, vel=p.vel)
+        if self.kind == "needles":
+            arrays.update(length=p.length, inertia=p.inertia,
+                          angular_velocity=p.angular_velocity)
+        else:
+            arrays.update(diameter=p.diameter)
+        tau = _mean_free_time(self.kind, self.atoms.get_volume(), **arrays)
+        self.collision_time = COLLISION_TIME_FRACTION * tau if math.isfinite(tau) else 0.0
+        self.engine.book.params[eng.P_COLLISION_TIME] = self.collision_time
+
+    def _advance(self, time=math.inf, collisions=None, bar=None):
+        """Run the engine to ``time`` or a total of ``collisions``; sync ``atoms``."""
+        try:
+            while True:
+                self._update_collision_time()
+                status = self.engine.advance(time, collisions, EVENT_BUDGET)
+                if bar is not None:
+                    bar.set_postfix_str(f"coll/N={self.collisions_per_particle:.4g}",
+                                        refresh=False)
+                if status != eng.EVENT_BUDGET:
+                    break
+        except KeyboardInterrupt:
+            # between event budgets the state is consistent: hand it over and stop
+            self.engine.synchronise()
+            self._sync_atoms()
+            raise
+        if status == eng.NO_MORE_EVENTS:
+            raise RuntimeError("no further events will ever happen (nothing moves): "
+                               "give a finite time to advance to")
+        self._sync_atoms()
+
+    # ------------------------------------------------------------------ ASE interface
+
+    @property
+    def collisions(self):
+        """Total number of collisions so far (including those of a resumed run)."""
+        return self.engine.collisions
+
+    @property
+    def collisions_per_particle(self):
+        """Collisions per particle: ``2 * collisions / N``."""
+        return 2.0 * self.engine.collisions / len(self.atoms)
+
+    def statistics(self):
+        """Event counters (collisions, cell crossings, invalidated predictions, elastic
+        collisions from the TC model, contact searches given up)."""
+        return self.engine.counters()
+
+    def get_time(self):
+        """Simulation time of the current state."""
+        return self.engine.time
+
+    def todict(self):
+        return {"type": "molecular-dynamics", "md-type": self.__class__.__name__,
+                "timestep": self.dt, "restitution": self.restitution,
+                "collision_time": self.collision_time, "graze": self.graze}
+
+    def _refresh_properties(self):
+        # hard bodies: no forces or energies to ask a calculator for
+        return None
+
+    def step(self):
+        """Advance by one sampling interval, processing every collision in it."""
+        self._advance(self.get_time() + self.dt)
+
+    def irun(self, steps=50):
+        """Advance ``steps * timestep`` as a generator, sampling every ``timestep``."""
+        return self._irun(steps, lambda k: (self.get_time() + self.dt, None))
+
+    def run(self, steps=50):
+        """Advance ``steps * timestep``, sampling every ``timestep``."""
+        return self._drain(self.irun(steps))
+
+    def irun_until(self, time=None, *, collisions=None, collisions_per_particle=None):
+        """Advance to a time or a total collision count (whichever comes first), as one
+        sample, as a generator."""
+        if collisions_per_particle is not None:
+            target = math.ceil(collisions_per_particle * len(self.atoms) / 2.0)
+            collisions = target if collisions is None else min(collisions, target)
+        if time is None and collisions is None:
+            raise ValueError("give a time, collisions or collisions_per_particle")
+        t = math.inf if time is None else float(time)
+        return self._irun(1, lambda k: (t, collisions))
+
+    def run_until(self, time=None, *, collisions=None, collisions_per_particle=None):
+        """Advance to a time or a total collision count (whichever comes first)."""
+        return self._drain(self.irun_until(time, collisions=collisions,
+                                           collisions_per_particle=collisions_per_particle))
+
+    def irun_log(self, time, *, samples_per_decade=10, energy_ratio=None):
+        """Sample at logarithmically spaced times, as a generator.
+
+        Samples are at ``t_start + timestep * 10**(j / samples_per_decade)``,
+        ``j = 0, 1, ...``, up to ``time`` (absolute) or until the kinetic energy falls
+        below ``energy_ratio`` times ``initial_energy`` (the energy when the run began;
+        kept in resumed runs), whichever comes first.
+        """
+        if not samples_per_decade > 0:
+            raise ValueError("samples_per_decade must be positive")
+        if time is None and energy_ratio is None:
+            raise ValueError("give a time or an energy_ratio to stop at")
+        t_end = math.inf if time is None else float(time)
+        t_start = self.get_time()
+        if t_end <= t_start:
+            return self._irun(0, None)
+        if math.isfinite(t_end):
+            count = 1 + math.floor(samples_per_decade * math.log10((t_end - t_start) / self.dt))
+            count = max(count, 0) + 1
+        else:
+            count = sys.maxsize
+
+        def target(j):
+            return min(t_start + self.dt * 10.0 ** (j / samples_per_decade), t_end), None
+
+        def done():
+            return (self.get_time() >= t_end or (
+                energy_ratio is not None and
+                self._energy_of_engine() < energy_ratio * self.initial_energy))
+
+        return self._irun(count, target, done)
+
+    def run_log(self, time=None, *, samples_per_decade=10, energy_ratio=None):
+        """Sample at logarithmically spaced times (see ``irun_log``)."""
+        return self._drain(self.irun_log(time, samples_per_decade=samples_per_decade,
+                                         energy_ratio=energy_ratio))
+
+    # ------------------------------------------------------------------ the sample loop
+
+    @staticmethod
+    def _drain(generator):
+        converged = False
+        for converged in generator:
+            pass
+        return converged
+
+    def _irun(self, steps, target, done=None):
+        self._pick_up_changes()
+        self.max_steps = self.nsteps + steps
+        if self.nsteps == 0 and not self._skip_first_frame:
+            self.call_observers()
+        self._skip_first_frame = False
+        yield self.nsteps >= self.max_steps
+        total = steps if steps < sys.maxsize else None
+        with tqdm(total=total, unit="sample", disable=self._bar_disabled(), leave=False,
+                  dynamic_ncols=True) as bar:
+            j = 0
+            while self.nsteps < self.max_steps:
+                t, c = target(j)
+                j += 1
+                self._advance(t, c, bar)
+                self.nsteps += 1
+                bar.update(1)
+                self.call_observers()
+                finished = done() if done is not None else False
+                yield self.nsteps >= self.max_steps or finished
+                if finished:
+                    break
+
+    def _bar_disabled(self):
+        if self.progress is None:
+            return None  # tqdm: only on a terminal
+        return not self.progress
+
+    # ------------------------------------------------------------------ energies and log
+
+    def _energy_of_engine(self):
+        p = self.engine.particles
+        e = 0.5 * float(np.sum(p.mass[:, None] * p.vel**2))
+        if self.kind == "needles":
+            e += 0.5 * float(np.sum(p.inertia[:, None] * p.angular_velocity**2))
+        return e
+
+    def _write_log(self):
+        n = len(self.atoms)
+        e_tr = translational_energy(self.atoms) / n
+        if not self._log_header_written:
+            head = f"{'Time':>14} {'Coll/N':>12} {'E_tr/N':>14}"
+            if self.kind == "needles":
+                head += f" {'E_rot/N':>14} {'T_tr/T_rot':>12}"
+            self._log.write(head + "\n")
+            self._log_header_written = True
+        line = f"{self.get_time():14.7g} {self.collisions_per_particle:12.6g} {e_tr:14.7g}"
+        if self.kind == "needles":
+            e_rot = rotational_energy(self.atoms) / n
+            ratio = (2.0 * e_tr / 3.0) / e_rot if e_rot > 0 else math.inf
+            line += f" {e_rot:14.7g} {ratio:12.6g}"
+        self._log.write(line + "\n")
+        self._log.flush()
