@@ -352,8 +352,8 @@ class EventDrivenDynamics(MolecularDynamics):
     @staticmethod
     def _drain(generator):
         converged = False
-        for converged in generator:
-            pass
+        for step_converged in generator:
+            converged = step_converged
         return converged
 
     def _irun(self, steps, target, done=None):

@@ -150,7 +150,7 @@ def _thermal_velocities(rng, n, mass, temperature):
 @njit(cache=True)
 def _melt(pos, side, diameter, step, sweeps, seed):
     """Hard-sphere Monte Carlo in place: random displacements, overlaps rejected."""
-    np.random.seed(seed)
+    np.random.seed(seed)  # noqa: NPY002 (numba supports the legacy API only)
     n = pos.shape[0]
     # cells large enough that a sweep's displacement cannot hide a neighbour
     nc = max(1, int(side / (diameter + 2.0 * math.sqrt(3.0) * step)))
@@ -173,7 +173,7 @@ def _melt(pos, side, diameter, step, sweeps, seed):
         for i in range(n):
             trial = np.empty(3)
             for k in range(3):
-                trial[k] = pos[i, k] + step * (2.0 * np.random.random() - 1.0)
+                trial[k] = pos[i, k] + step * (2.0 * np.random.random() - 1.0)  # noqa: NPY002
             ci = np.empty(3, np.int64)
             for k in range(3):
                 ci[k] = min(int((trial[k] - side * math.floor(trial[k] / side)) / h), nc - 1)

@@ -1,0 +1,199 @@
+"""The ASE dynamics class: sampling, observers, counters, logs, trajectories, resuming."""
+
+import math
+
+import ase.io
+import numpy as np
+import pytest
+
+from ase_needles import EventDrivenDynamics, io, needle_gas, sphere_gas
+from ase_needles.analysis import rotational_energy, translational_energy
+
+STATE = ("positions", "momenta", "masses", "axis", "angular_velocity", "length", "inertia")
+
+
+def snapshot(atoms):
+    out = {"positions": atoms.positions.copy(), "momenta": atoms.get_momenta().copy(),
+           "masses": atoms.get_masses().copy()}
+    for name in ("axis", "angular_velocity", "length", "inertia", "diameter"):
+        if name in atoms.arrays:
+            out[name] = atoms.arrays[name].copy()
+    out["info"] = dict(atoms.info)
+    return out
+
+
+@pytest.fixture
+def needles():
+    return needle_gas(300, 0.5, seed=5)
+
+
+def test_run_advances_steps_times_timestep_and_calls_observers(needles):
+    dyn = EventDrivenDynamics(needles, 0.25, restitution=0.9)
+    calls = []
+    dyn.attach(lambda: calls.append(dyn.get_time()), interval=2)
+    dyn.run(6)
+    assert dyn.get_time() == pytest.approx(1.5, abs=1e-12)
+    assert dyn.nsteps == 6
+    # ASE convention: observers at step 0 and every interval-th step
+    assert calls == pytest.approx([0.0, 0.5, 1.0, 1.5], abs=1e-12)
+    assert dyn.collisions > 0
+    assert dyn.collisions_per_particle == pytest.approx(2 * dyn.collisions / len(needles))
+    assert needles.info["time"] == dyn.get_time()
+    assert needles.info["collisions"] == dyn.collisions
+
+
+def test_atoms_in_sync_and_kinetic_energy_is_translational(needles):
+    dyn = EventDrivenDynamics(needles, 0.5, restitution=0.8)
+    dyn.run(2)
+    p = dyn.engine.particles
+    assert np.array_equal(needles.positions, p.pos)
+    assert np.allclose(needles.get_velocities(), p.vel, rtol=1e-15, atol=0)
+    assert np.array_equal(needles.arrays["axis"], p.axis)
+    v = needles.get_velocities()
+    m = needles.get_masses()
+    assert needles.get_kinetic_energy() == pytest.approx(0.5 * np.sum(m[:, None] * v**2),
+                                                         rel=1e-13)
+    # wrapped into the box
+    box = needles.cell.lengths()
+    assert np.all(needles.positions >= -1e-12) and np.all(needles.positions <= box + 1e-12)
+
+
+def test_run_until_collisions_stops_exactly(needles):
+    dyn = EventDrivenDynamics(needles, 1.0, restitution=0.8)
+    dyn.run_until(collisions=123)
+    assert dyn.collisions == 123
+    dyn.run_until(collisions_per_particle=3.0)
+    assert dyn.collisions == math.ceil(3.0 * len(needles) / 2)
+    t = dyn.get_time()
+    dyn.run_until(t + 0.7)
+    assert dyn.get_time() == pytest.approx(t + 0.7, abs=1e-12)
+
+
+def test_run_log_samples_logarithmically_and_stops_on_energy():
+    atoms = needle_gas(300, 0.5, seed=6)
+    dyn = EventDrivenDynamics(atoms, 0.01, restitution=0.5)
+    times = []
+    dyn.attach(lambda: times.append(dyn.get_time()))
+    dyn.run_log(100.0, samples_per_decade=5)
+    expected = [0.0] + [0.01 * 10 ** (j / 5) for j in range(21)]
+    assert times == pytest.approx(expected, rel=1e-12)
+
+    atoms = needle_gas(300, 0.5, seed=6)
+    dyn = EventDrivenDynamics(atoms, 0.01, restitution=0.5)
+    e0 = translational_energy(atoms) + rotational_energy(atoms)
+    dyn.run_log(energy_ratio=0.05, samples_per_decade=5)
+    e = translational_energy(atoms) + rotational_energy(atoms)
+    assert e < 0.05 * e0
+    assert dyn.initial_energy == pytest.approx(e0)
+
+
+def test_log_lines(tmp_path):
+    atoms = needle_gas(200, 0.5, seed=7, rot_temperature=0.0)
+    log = tmp_path / "run.log"
+    dyn = EventDrivenDynamics(atoms, 0.5, restitution=0.8, logfile=str(log))
+    dyn.run(3)
+    dyn.close()
+    lines = log.read_text().splitlines()
+    assert lines[0].split() == ["Time", "Coll/N", "E_tr/N", "E_rot/N", "T_tr/T_rot"]
+    rows = [list(map(float, ln.split())) for ln in lines[1:]]
+    assert len(rows) == 4
+    assert rows[-1][0] == pytest.approx(1.5)
+    e_tr = translational_energy(atoms) / len(atoms)
+    e_rot = rotational_energy(atoms) / len(atoms)
+    assert rows[-1][2] == pytest.approx(e_tr, rel=1e-6)
+    assert rows[-1][3] == pytest.approx(e_rot, rel=1e-6)
+    assert rows[-1][4] == pytest.approx((2 * e_tr / 3) / e_rot, rel=1e-5)
+    assert math.isinf(rows[0][4])  # T_rot(0) = 0
+
+    spheres = sphere_gas(200, 0.2, seed=7)
+    log2 = tmp_path / "spheres.log"
+    with EventDrivenDynamics(spheres, 0.5, restitution=0.8, logfile=str(log2)) as dyn:
+        dyn.run(1)
+    assert log2.read_text().splitlines()[0].split() == ["Time", "Coll/N", "E_tr/N"]
+
+
+@pytest.mark.parametrize("make", [lambda: needle_gas(150, 0.5, seed=8),
+                                  lambda: sphere_gas(150, 0.2, seed=8)])
+def test_trajectory_round_trips_every_frame_exactly(tmp_path, make):
+    atoms = make()
+    path = tmp_path / "run.extxyz"
+    frames = []
+    dyn = EventDrivenDynamics(atoms, 0.3, restitution=0.7, trajectory=path)
+    dyn.attach(lambda: frames.append(snapshot(atoms)))
+    dyn.run(4)
+    dyn.close()
+    back = ase.io.read(path, index=":")
+    assert len(back) == len(frames) == 5
+    for ref, got in zip(frames, back, strict=True):
+        got_state = snapshot(got)
+        for name in ref:
+            if name == "info":
+                continue
+            assert np.array_equal(ref[name], got_state[name]), name
+        for key in ("time", "collisions", "restitution", "collision_time"):
+            assert got.info[key] == ref["info"][key], key
+        assert np.array_equal(np.asarray(got.cell), np.asarray(atoms.cell))
+        assert got.pbc.all()
+
+
+def test_resume_from_last_frame_continues_the_run(tmp_path):
+    path = tmp_path / "run.extxyz"
+    # one uninterrupted run
+    a = needle_gas(200, 0.5, seed=9)
+    ref = EventDrivenDynamics(a, 0.25, restitution=0.8, collision_time=1e-4)
+    ref.run(8)
+    # the same run in two sessions, the second continuing from the file
+    b = needle_gas(200, 0.5, seed=9)
+    with EventDrivenDynamics(b, 0.25, restitution=0.8, collision_time=1e-4,
+                             trajectory=path) as first:
+        first.run(4)
+    c = io.last_frame(path)
+    with EventDrivenDynamics(c, 0.25, restitution=0.8, collision_time=1e-4,
+                             trajectory=path, append_trajectory=True) as second:
+        assert second.get_time() == pytest.approx(1.0)
+        assert second.collisions == first.collisions
+        second.run(4)
+    frames = io.read_trajectory(path)
+    assert [f.info["time"] for f in frames] == pytest.approx([0.25 * k for k in range(9)])
+    assert second.collisions == ref.collisions
+    # the continuation re-predicts every event from the frame, so round-off differs
+    # from the uninterrupted run and grows chaotically; after ~3 collisions per needle
+    # it is still far below any physical scale
+    assert np.max(np.abs(c.positions - a.positions)) < 1e-8
+    assert np.max(np.abs(c.get_momenta() - a.get_momenta())) < 1e-8
+
+
+def test_changes_to_atoms_between_runs_are_picked_up(needles):
+    dyn = EventDrivenDynamics(needles, 0.5, restitution=1.0)
+    dyn.run(1)
+    needles.set_momenta(2.0 * needles.get_momenta())
+    expected = translational_energy(needles) + rotational_energy(needles)
+    dyn.run(2)
+    # elastic: the energy of the changed state is conserved, not the old one
+    assert translational_energy(needles) + rotational_energy(needles) == pytest.approx(
+        expected, rel=1e-12)
+    assert dyn.get_time() == pytest.approx(1.5)
+
+
+def test_interrupt_leaves_atoms_consistent(needles, monkeypatch):
+    dyn = EventDrivenDynamics(needles, 10.0, restitution=1.0)
+    engine = dyn.engine
+    real = engine.advance
+    calls = {"n": 0}
+
+    def interrupted(time, collisions, max_events):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt
+        return real(time, collisions, 1000)
+
+    monkeypatch.setattr(engine, "advance", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        dyn.run(1)
+    assert 0 < dyn.get_time() < 10.0
+    assert needles.info["time"] == dyn.get_time()
+    assert np.array_equal(needles.positions, engine.particles.pos)
+    t_stop = dyn.get_time()
+    monkeypatch.setattr(engine, "advance", real)
+    dyn.run(1)
+    assert dyn.get_time() == pytest.approx(t_stop + 10.0)
