@@ -83,9 +83,9 @@ class EventDrivenDynamics(MolecularDynamics):
         Sampling interval in simulation time (not an integration step).
     restitution : float
         Normal coefficient of restitution ``e`` in ``[0, 1]``.
-    trajectory : str or path, optional
+    trajectory : str, path or writer, optional
         Extended-XYZ file receiving every ``loginterval``-th sample at full precision,
-        flushed per frame.
+        flushed per frame; or any open object with ``write(atoms)``.
     logfile : str or file, optional
         ``"-"`` for standard output. Columns: time, collisions per particle, ``E_tr`` and
         ``E_rot`` per particle, ``T_tr/T_rot`` (rotation columns only for needles).
@@ -140,7 +140,11 @@ class EventDrivenDynamics(MolecularDynamics):
 
         self._skip_first_frame = bool(append_trajectory)
         self.trajectory = None
-        if trajectory is not None:
+        if hasattr(trajectory, "write"):
+            # an open writer (e.g. ase.io.Trajectory): the caller closes it
+            self.trajectory = trajectory
+            self.attach(trajectory.write, loginterval, self.atoms)
+        elif trajectory is not None:
             self.trajectory = self.closelater(ExtxyzWriter(trajectory,
                                                            append=append_trajectory))
             self.attach(self.trajectory.write, loginterval, self.atoms)

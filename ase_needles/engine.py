@@ -290,6 +290,17 @@ def _tree_build(bk):
         bk.tree[node] = a if t[a] <= t[b] else b
 
 
+@njit(cache=True, inline="always")
+def _neighbour(c, d, n, length):
+    """Cell index ``c + d`` wrapped into ``[0, n)`` and the image shift it implies."""
+    x = c + d
+    if x < 0:
+        return x + n, -length
+    if x >= n:
+        return x - n, length
+    return x, 0.0
+
+
 @njit(cache=True)
 def _predict(p, bk, i, now, update_tree):
     """Full prediction for ``i`` at ``now``: its cell crossing and earliest collision."""
@@ -300,32 +311,11 @@ def _predict(p, bk, i, now, update_tree):
     cx, cy, cz = _cell_coords(bk, bk.cell[i])
     nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
     for dz in range(-1, 2):
-        z = cz + dz
-        sz = 0.0
-        if z < 0:
-            z += nz
-            sz = -bk.box[2]
-        elif z >= nz:
-            z -= nz
-            sz = bk.box[2]
+        z, sz = _neighbour(cz, dz, nz, bk.box[2])
         for dy in range(-1, 2):
-            y = cy + dy
-            sy = 0.0
-            if y < 0:
-                y += ny
-                sy = -bk.box[1]
-            elif y >= ny:
-                y -= ny
-                sy = bk.box[1]
+            y, sy = _neighbour(cy, dy, ny, bk.box[1])
             for dx in range(-1, 2):
-                x = cx + dx
-                sx = 0.0
-                if x < 0:
-                    x += nx
-                    sx = -bk.box[0]
-                elif x >= nx:
-                    x -= nx
-                    sx = bk.box[0]
+                x, sx = _neighbour(cx, dx, nx, bk.box[0])
                 shift = (sx, sy, sz)
                 j = bk.head[_cell_flat(bk, x, y, z)]
                 while j >= 0:

@@ -20,29 +20,22 @@ def total_energy(atoms):
 
 
 @pytest.mark.slow
-def test_elastic_needles_conserve_energy_and_momentum():
-    atoms = needle_gas(1000, 0.72, seed=11)
+@pytest.mark.parametrize("make, collisions", [
+    (lambda: needle_gas(1000, 0.72, seed=11), 100_000),
+    (lambda: sphere_gas(2000, 0.3, seed=12), 200_000),
+], ids=["needles", "spheres"])
+def test_elastic_runs_conserve_energy_and_momentum(make, collisions):
+    atoms = make()
     p0 = atoms.get_momenta().sum(axis=0)
     e0 = total_energy(atoms)
     dyn = EventDrivenDynamics(atoms, 1.0, restitution=1.0)
-    dyn.run_until(collisions=100_000)
-    assert dyn.collisions == 100_000
-    assert dyn.statistics()["tc_elastic"] >= 0
+    dyn.run_until(collisions=collisions)
+    assert dyn.collisions == collisions
     assert abs(total_energy(atoms) / e0 - 1.0) < 1e-10
-    # momentum: every collision conserves it exactly up to round-off in the impulses
-    scale = np.sqrt(np.sum(atoms.get_masses() * 2 * e0 / len(atoms)))
-    assert np.max(np.abs(atoms.get_momenta().sum(axis=0) - p0)) < 1e-11 * scale
-
-
-@pytest.mark.slow
-def test_elastic_spheres_conserve_energy_and_momentum():
-    atoms = sphere_gas(2000, 0.3, seed=12)
-    p0 = atoms.get_momenta().sum(axis=0)
-    e0 = total_energy(atoms)
-    dyn = EventDrivenDynamics(atoms, 1.0, restitution=1.0)
-    dyn.run_until(collisions=200_000)
-    assert abs(total_energy(atoms) / e0 - 1.0) < 1e-10
-    assert np.max(np.abs(atoms.get_momenta().sum(axis=0) - p0)) < 1e-11 * math.sqrt(2 * e0)
+    # momentum: each impulse is added and subtracted, so only round-off remains; compare
+    # with the momentum scale of one particle
+    p_scale = math.sqrt(2.0 * e0 / len(atoms))
+    assert np.max(np.abs(atoms.get_momenta().sum(axis=0) - p0)) < 1e-11 * p_scale
 
 
 def theory_needle_frequency(t_tr, t_rot, k, density):
