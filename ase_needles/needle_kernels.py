@@ -194,6 +194,12 @@ def contact_time(r, v, u1, om1, u2, om2, length1, length2, tau_start, tau_end, g
 
     t = lo
     f, fp = _contact_function(t, r, v, u1, p1, w1, u2, p2, w2)
+    if f == 0.0 and fp != 0.0:
+        # touching now and moving through the contact plane (e.g. a contact at the very
+        # instant of a cell crossing, found by the prediction made at the crossing); the
+        # pair that has just collided never starts here (its search starts later)
+        if _valid_contact(t, r, v, u1, p1, w1, u2, p2, w2, length1, length2):
+            return t, 0
     if f2max == 0.0:
         # no rotation: f is linear in time, solve directly
         if f * fp >= 0.0:

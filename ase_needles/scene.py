@@ -92,9 +92,10 @@ def needle_gas(n, density, *, length=1.0, mass=1.0, k=6.0, temperature=1.0,
 def sphere_gas(n, packing_fraction, *, diameter=1.0, mass=1.0, temperature=1.0, seed=None):
     """A homogeneous fluid of ``n`` non-overlapping hard spheres in a cubic periodic box.
 
-    Spheres start on a face-centred cubic lattice (vacancies chosen at random) that is
-    melted by hard-sphere Monte Carlo, so any packing fraction up to 0.45 (below
-    freezing, 0.494) is reached in well under a second for ``n = 10**4``.
+    Spheres start on a face-centred lattice (cells per edge chosen so that the sites are
+    at least a diameter apart, vacancies at random) that is melted by hard-sphere Monte
+    Carlo, so any packing fraction up to 0.45 (below freezing, 0.494) is reached in about
+    a second for ``n = 10**4``.
 
     Parameters
     ----------
@@ -118,21 +119,48 @@ def sphere_gas(n, packing_fraction, *, diameter=1.0, mass=1.0, temperature=1.0, 
         raise ValueError(f"packing_fraction must be in (0, 0.45], got {packing_fraction}")
     rng = np.random.default_rng(seed)
     side = (n * math.pi * diameter**3 / (6.0 * packing_fraction)) ** (1.0 / 3.0)
-    m = max(1, math.ceil((n / 4.0) ** (1.0 / 3.0)))
-    a = side / m
+    cells = _fcc_cells(n, side)
+    a = side / np.asarray(cells, dtype=float)
     basis = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
-    grid = np.stack(np.meshgrid(*[np.arange(m)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+    grid = np.stack(np.meshgrid(*[np.arange(c) for c in cells], indexing="ij"),
+                    axis=-1).reshape(-1, 3)
     sites = ((grid[:, None, :] + basis[None, :, :]).reshape(-1, 3) + 0.25) * a
     positions = sites[rng.permutation(len(sites))[:n]].copy()
-    sweeps = 200
-    step = 0.3 * diameter
-    _melt(positions, side, diameter, step, sweeps, rng.integers(2**62))
-
+    # where the lattice sites are closer than a diameter, the Monte Carlo grows the
+    # spheres from the closest distance up to the diameter (a fluid compression)
+    reached = _melt(positions, side, diameter, 0.2 * diameter, 200, 20_000,
+                    rng.integers(2**62))
+    if reached < diameter:
+        raise ValueError(f"packing_fraction {packing_fraction}: could not place {n} "
+                         "spheres without overlap")
     atoms = Atoms(SYMBOL * n, positions=positions % side, cell=[side] * 3, pbc=True)
     atoms.set_masses(np.full(n, float(mass)))
     atoms.set_velocities(_thermal_velocities(rng, n, mass, temperature))
     atoms.set_array("diameter", np.full(n, float(diameter)))
     return atoms
+
+
+def _fcc_nearest(a):
+    """Nearest-neighbour distance of a face-centred lattice with cell edges ``a``."""
+    ax, ay, az = a
+    return min(ax, ay, az, 0.5 * math.hypot(ax, ay), 0.5 * math.hypot(ax, az),
+               0.5 * math.hypot(ay, az))
+
+
+def _fcc_cells(n, side):
+    """Cells per edge ``(mx, my, mz)`` of a face-centred lattice in a cube of ``side``
+    with at least ``n`` sites, chosen to keep the sites as far apart as possible."""
+    m = max(1, math.ceil((n / 4.0) ** (1.0 / 3.0)))
+    best, best_d = (m, m, m), -1.0
+    for mx in range(max(1, m - 2), m + 1):
+        for my in range(mx, m + 1):
+            for mz in range(my, m + 1):
+                if 4 * mx * my * mz < n:
+                    continue
+                d = _fcc_nearest(side / np.array([mx, my, mz], dtype=float))
+                if d > best_d:
+                    best, best_d = (mx, my, mz), d
+    return best
 
 
 def _thermal_velocities(rng, n, mass, temperature):
@@ -148,55 +176,88 @@ def _thermal_velocities(rng, n, mass, temperature):
 
 
 @njit(cache=True)
-def _melt(pos, side, diameter, step, sweeps, seed):
-    """Hard-sphere Monte Carlo in place: random displacements, overlaps rejected."""
+def _cell_lists(pos, side, nc, head, nxt):
+    h = side / nc
+    head[:] = -1
+    for i in range(pos.shape[0]):
+        c = 0
+        for k in range(3):
+            pos[i, k] -= side * math.floor(pos[i, k] / side)
+            c = c * nc + min(int(pos[i, k] / h), nc - 1)
+        nxt[i] = head[c]
+        head[c] = i
+
+
+@njit(cache=True)
+def _closest(x, i, pos, side, nc, head, nxt):
+    """Smallest periodic distance from point ``x`` to any sphere but ``i``."""
+    h = side / nc
+    span = 1 if nc >= 3 else 0
+    c0 = np.empty(3, np.int64)
+    for k in range(3):
+        c0[k] = min(int((x[k] - side * math.floor(x[k] / side)) / h), nc - 1)
+    best = np.inf
+    for dx in range(-span, span + 1):
+        for dy in range(-span, span + 1):
+            for dz in range(-span, span + 1):
+                c = (((c0[0] + dx) % nc) * nc + (c0[1] + dy) % nc) * nc + (c0[2] + dz) % nc
+                j = head[c]
+                while j >= 0:
+                    if j != i:
+                        r2 = 0.0
+                        for k in range(3):
+                            d = x[k] - pos[j, k]
+                            d -= side * round(d / side)
+                            r2 += d * d
+                        best = min(best, r2)
+                    j = nxt[j]
+    return math.sqrt(best)
+
+
+@njit(cache=True)
+def _melt(pos, side, diameter, step, sweeps, max_sweeps, seed):
+    """Hard-sphere Monte Carlo in place; returns the diameter reached.
+
+    The working diameter starts at the smallest distance in ``pos`` and grows to the
+    closest distance after every sweep (random displacements that would bring two spheres
+    closer than it are rejected), up to ``diameter``; then ``sweeps`` more sweeps melt the
+    lattice.
+    """
     np.random.seed(seed)  # noqa: NPY002 (numba supports the legacy API only)
     n = pos.shape[0]
-    # cells large enough that a sweep's displacement cannot hide a neighbour
+    # cells large enough that a sweep's displacements cannot hide a neighbour
     nc = max(1, int(side / (diameter + 2.0 * math.sqrt(3.0) * step)))
     if nc < 3:
         nc = 1
-    h = side / nc
     head = np.empty(nc * nc * nc, np.int64)
     nxt = np.empty(n, np.int64)
-    d2 = diameter * diameter
-    for _ in range(sweeps):
-        head[:] = -1
+    _cell_lists(pos, side, nc, head, nxt)
+    current = diameter
+    for i in range(n):
+        current = min(current, _closest(pos[i], i, pos, side, nc, head, nxt))
+    trial = np.empty(3)
+    left = -1
+    for _ in range(max_sweeps):
+        _cell_lists(pos, side, nc, head, nxt)
         for i in range(n):
-            c = 0
-            for k in range(3):
-                pos[i, k] -= side * math.floor(pos[i, k] / side)
-                ck = min(int(pos[i, k] / h), nc - 1)
-                c = c * nc + ck
-            nxt[i] = head[c]
-            head[c] = i
-        for i in range(n):
-            trial = np.empty(3)
             for k in range(3):
                 trial[k] = pos[i, k] + step * (2.0 * np.random.random() - 1.0)  # noqa: NPY002
-            ci = np.empty(3, np.int64)
-            for k in range(3):
-                ci[k] = min(int((trial[k] - side * math.floor(trial[k] / side)) / h), nc - 1)
-            ok = True
-            span = 1 if nc >= 3 else 0
-            for dx in range(-span, span + 1):
-                for dy in range(-span, span + 1):
-                    for dz in range(-span, span + 1):
-                        c = (((ci[0] + dx) % nc) * nc + (ci[1] + dy) % nc) * nc + (ci[2] + dz) % nc
-                        j = head[c]
-                        while j >= 0 and ok:
-                            if j != i:
-                                r2 = 0.0
-                                for k in range(3):
-                                    x = trial[k] - pos[j, k]
-                                    x -= side * round(x / side)
-                                    r2 += x * x
-                                if r2 < d2:
-                                    ok = False
-                            j = nxt[j]
-            if ok:
+            if _closest(trial, i, pos, side, nc, head, nxt) >= current:
                 for k in range(3):
                     pos[i, k] = trial[k]
+        if current < diameter:
+            _cell_lists(pos, side, nc, head, nxt)
+            closest = np.inf
+            for i in range(n):
+                closest = min(closest, _closest(pos[i], i, pos, side, nc, head, nxt))
+            current = min(diameter, closest)
+        elif left < 0:
+            left = sweeps
+        if left >= 0:
+            left -= 1
+            if left == 0:
+                break
+    return current
 
 
 # ---------------------------------------------------------------------------------------

@@ -222,6 +222,11 @@ def haff_temperature(t, *, restitution, packing_fraction, diameter=1.0, mass=1.0
 
 
 def haff_temperature_collisions(collisions_per_particle, *, restitution, T0=1.0):
-    """Haff's law in collision count: ``T0 exp(-2 (1 - e^2) C / 3)``, ``C = Ncoll/N``."""
+    """Haff's law in collision count: ``T0 exp(-(1 - e^2) c / 3)``.
+
+    ``c`` is the number of collisions per particle, ``2 Ncoll / N`` (each collision
+    involves two spheres), as ``EventDrivenDynamics.collisions_per_particle``; in terms of
+    the total count this is physics.md's ``T0 exp(-2 (1 - e^2) Ncoll / (3 N))``.
+    """
     e = restitution
-    return T0 * np.exp(-2.0 * (1.0 - e * e) * np.asarray(collisions_per_particle) / 3.0)
+    return T0 * np.exp(-(1.0 - e * e) * np.asarray(collisions_per_particle) / 3.0)
