@@ -165,6 +165,26 @@ def _at(sol, s_eval, scale):
     return sol.y[0][idx] / scale, sol.y[1][idx] / scale
 
 
+def paper_gamma(*, density, length=1.0, mass=1.0):
+    """The paper's rate constant ``gamma = 2 sqrt(pi) n L^2 / (3 sqrt(m))``.
+
+    The paper's eqs. (14)-(15) use the dimensionless time ``tau = gamma sqrt(T_tr(0)) t``.
+    The scan prints ``gamma`` garbled as ``(2NL2?m)/(3Vym)``. Read as
+    ``2 N L^2 sqrt(pi) / (3 V sqrt(m))``, it is the only factor for which the left-hand
+    side of eq. (14), ``2 (dT_tr/dtau) / (T_tr^(3/2) (1 + e))``, equals minus the integral
+    ``Int d^2rho [a^(1/2)/d - (1+e)/2 a^(3/2)/d^2]`` of ``energy_rates`` exactly (with
+    temperatures in units of ``T_tr(0)``): ``dT_tr/dt = (2/3) dE_tr/dt =
+    -(gamma/2) (1+e) T_tr^(3/2) Int[...]``.
+    """
+    return 2.0 * math.sqrt(math.pi) * density / length / (3.0 * math.sqrt(mass))
+
+
+def paper_time(t, *, density, length=1.0, mass=1.0, T_tr0=1.0):
+    """Simulation time ``t`` in the paper's units, ``tau = gamma sqrt(T_tr(0)) t``."""
+    gamma = paper_gamma(density=density, length=length, mass=mass)
+    return gamma * math.sqrt(T_tr0) * np.asarray(t, dtype=float)
+
+
 def asymptotic_ratio(restitution, k=6.0):
     """``T_tr/T_rot`` of the algebraic (Haff) stage, set by ``e`` and ``k`` alone.
 

@@ -144,3 +144,21 @@ def test_spheres_enskog_and_haff():
     coll = np.concatenate([[0], np.cumsum(0.5 * (omega_t[1:] + omega_t[:-1]) * np.diff(t))])
     assert theory.haff_temperature_collisions(coll[-1], restitution=e,
                                               T0=2.0) == pytest.approx(temp[-1], rel=1e-5)
+
+
+def test_paper_time_makes_eq14_parameter_free():
+    """In tau = gamma sqrt(T0) t with T in units of T0, the paper's eq. (14) reads
+    2 dT/dtau / (T^(3/2) (1+e)) = -Int[...]: check with the rates at T0 = 2.5, L = 1.5,
+    m = 2, independent of those units."""
+    e, k, density, length, mass, t0 = 0.7, 5.0, 0.6, 1.5, 2.0, 2.5
+    t_tr, t_rot = 0.8 * t0, 0.3 * t0
+    d_tr, _ = theory.energy_rates(t_tr, t_rot, restitution=e, k=k, density=density,
+                                  length=length, mass=mass)
+    dtau_dt = float(theory.paper_time(1.0, density=density, length=length, mass=mass,
+                                      T_tr0=t0))
+    dT_dtau = (2.0 / 3.0) * d_tr / dtau_dt / t0  # reduced temperature per reduced time
+    x = t_rot / t_tr
+    integral = dblquad_square(lambda r2: math.sqrt(1 + x * k * r2) / (1 + k * r2)
+                              - 0.5 * (1 + e) * (1 + x * k * r2) ** 1.5 / (1 + k * r2) ** 2)
+    lhs = 2.0 * dT_dtau / ((t_tr / t0) ** 1.5 * (1 + e))
+    assert lhs == pytest.approx(-integral, rel=1e-10)
