@@ -9,8 +9,9 @@ sampling, and the total energy and ``T_tr/T_rot`` are plotted against time toget
 
 Writes ``<out>.extxyz`` (every sample, full precision), ``<out>.png`` and prints a table.
 
-Wall time (2-core Xeon, one core used): about 1 minute for the full scene; ``--quick``
-(``N = 2000``, same density) about 20 s, most of it numba compilation on the first run.
+Wall time (2-core Xeon, one core used): about 2 minutes for the full scene; ``--quick``
+(``N = 2000``, same density) about 25 s, plus about 15 s of numba compilation on the
+first run.
 
 Run:  python examples/fig2_needle_cooling.py [--quick] [--energy 1e-6] [--out fig2]
 """
