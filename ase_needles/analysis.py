@@ -1,6 +1,44 @@
-"""Observables of a scene: energies and temperatures per particle (physics.md section 3)."""
+"""Observables of needle and sphere gases.
+
+Per scene (physics.md section 3): ``translational_energy``, ``rotational_energy``,
+``temperatures``.
+
+Per trajectory (physics.md section 5; paper sections V and VII), as MDAnalysis
+``AnalysisBase`` subclasses (``run(start, stop, step)``, ``results``):
+
+- ``Temperatures``: ``T_tr`` and ``T_rot`` per frame;
+- ``HydrodynamicFields``: number density, flow velocity ``U``, translational energy per
+  particle ``E^T`` and hydrodynamic temperature ``T^H = E^T - m U^2/2`` on a grid of
+  cells, and the ratio ``S`` of flow to internal kinetic energy (Figs. 4, 5a, 6);
+- ``DensityFluctuations``: the second moment of the cell densities (section VII);
+- ``OrientationalOrder``: the histogram of ``Q = (3 (u . e)^2 - 1)/2`` against the
+  particle's velocity or a fixed axis, with the prediction for random orientations
+  (Fig. 8).
+
+Each takes an MDAnalysis ``Universe`` or ``AtomGroup`` (for instance
+``Universe("run.extxyz")`` after ``import ase_needles.mda``), a trajectory file name, or
+ASE ``Atoms`` (one, or a list of frames). Every result array has one entry per analysed
+frame, and ``results.time`` and ``results.collisions_per_particle`` (``2 * collisions /
+N`` of the whole scene, ``nan`` when frames do not carry ``collisions``) give the
+abscissae. Velocities are taken in double precision from the frames' ``momenta`` and
+``masses`` where present (MDAnalysis keeps ``ts.velocities`` in single precision).
+
+The array functions underneath (``grid_shape``, ``cell_indices``,
+``hydrodynamic_fields``, ``flow_ratio``, ``density_second_moment``,
+``order_parameter``, ``random_orientation_probability``) work on plain NumPy arrays.
+"""
+
+import math
+import os
+from typing import NamedTuple
 
 import numpy as np
+from MDAnalysis.analysis.base import AnalysisBase
+
+#: default mean number of particles per cell of the hydrodynamic grid (the paper's choice)
+PARTICLES_PER_CELL = 20
+#: default number of bins of the Q histogram
+Q_BINS = 30
 
 
 def translational_energy(atoms):
@@ -25,3 +63,496 @@ def temperatures(atoms):
     t_tr = 2.0 * translational_energy(atoms) / (3.0 * n)
     t_rot = rotational_energy(atoms) / n if "angular_velocity" in atoms.arrays else np.nan
     return t_tr, t_rot
+
+
+# ---------------------------------------------------------------------------------------
+# array functions
+
+
+def grid_shape(lattice, n_particles, particles_per_cell=PARTICLES_PER_CELL):
+    """Cells per cell vector so that a cell holds about ``particles_per_cell`` particles.
+
+    The cells are as close to cubes as the box allows: ``m_k = round(L_k / h)``, at
+    least 1, with ``h = (V particles_per_cell / N)^(1/3)``. The paper's dense scene
+    (``N = 20000``, box ``12 L``, 20 per cell) gets ``10 x 10 x 10`` cells of side
+    ``1.2 L``.
+
+    Parameters
+    ----------
+    lattice : (3, 3) array_like
+        Cell vectors as rows.
+    n_particles : int
+    particles_per_cell : float
+
+    Returns
+    -------
+    tuple of 3 int
+    """
+    lattice = np.asarray(lattice, dtype=np.float64)
+    volume = abs(float(np.linalg.det(lattice)))
+    h = (volume * particles_per_cell / n_particles) ** (1.0 / 3.0)
+    return tuple(max(1, int(round(float(np.linalg.norm(v)) / h))) for v in lattice)
+
+
+def _cells(cells, lattice, n_particles, particles_per_cell):
+    if cells is None:
+        return grid_shape(lattice, n_particles, particles_per_cell)
+    cells = tuple(int(c) for c in np.broadcast_to(np.asarray(cells), (3,)))
+    if min(cells) < 1:
+        raise ValueError(f"cells must be positive, got {cells}")
+    return cells
+
+
+def cell_indices(positions, lattice, cells):
+    """Cell of each particle on a periodic grid of ``cells`` along the cell vectors.
+
+    Positions are wrapped into the box first (fractional coordinates modulo 1).
+
+    Returns
+    -------
+    (N, 3) int ndarray
+        Grid indices ``(i, j, k)``, each in ``[0, cells[d])``.
+    """
+    frac = np.asarray(positions, dtype=np.float64) @ np.linalg.inv(
+        np.asarray(lattice, dtype=np.float64))
+    frac -= np.floor(frac)
+    m = np.asarray(cells)
+    return np.minimum((frac * m).astype(np.int64), m - 1)
+
+
+class CellFields(NamedTuple):
+    """Hydrodynamic fields on a grid (arrays of shape ``cells``, vectors ``cells + (3,)``).
+
+    Attributes
+    ----------
+    count : number of particles ``N_c`` in each cell
+    density : number density ``n_c = N_c / V_c``
+    flow_velocity : ``U_c = sum m v / sum m`` (``<v>`` for equal masses; ``nan`` in
+        empty cells)
+    energy : translational energy per particle ``E^T_c = <m v^2 / 2>``
+    temperature : hydrodynamic temperature ``T^H_c = E^T_c - <m> U_c^2 / 2``, the
+        internal (thermal) kinetic energy per particle: an energy, ``3/2`` of the
+        thermal ``m <(v - U)^2> / 3``
+    flow_energy : kinetic energy of the flow in the cell, ``sum m U_c^2 / 2``
+    internal_energy : ``N_c T^H_c``
+    cell_volume : ``V_c``
+    """
+
+    count: np.ndarray
+    density: np.ndarray
+    flow_velocity: np.ndarray
+    energy: np.ndarray
+    temperature: np.ndarray
+    flow_energy: np.ndarray
+    internal_energy: np.ndarray
+    cell_volume: float
+
+
+def hydrodynamic_fields(positions, velocities, masses, lattice, cells):
+    """Coarse-grain particles onto a periodic grid (physics.md section 5).
+
+    Parameters
+    ----------
+    positions, velocities : (N, 3) array_like
+    masses : (N,) array_like
+    lattice : (3, 3) array_like
+        Cell vectors as rows.
+    cells : tuple of 3 int
+        Cells along each cell vector.
+
+    Returns
+    -------
+    CellFields
+    """
+    v = np.asarray(velocities, dtype=np.float64)
+    m = np.broadcast_to(np.asarray(masses, dtype=np.float64), (len(v),))
+    cells = tuple(int(c) for c in cells)
+    ijk = cell_indices(positions, lattice, cells)
+    flat = np.ravel_multi_index(ijk.T, cells)
+    k = int(np.prod(cells))
+    count = np.bincount(flat, minlength=k).astype(np.float64)
+    mass = np.bincount(flat, weights=m, minlength=k)
+    momentum = np.stack([np.bincount(flat, weights=m * v[:, d], minlength=k)
+                         for d in range(3)], axis=1)
+    kinetic = np.bincount(flat, weights=0.5 * m * np.sum(v * v, axis=1), minlength=k)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        flow = momentum / mass[:, None]
+        flow_energy = np.where(mass > 0, 0.5 * np.sum(momentum * momentum, axis=1) / mass,
+                               0.0)
+        energy = kinetic / count
+        internal = kinetic - flow_energy
+        temperature = internal / count
+    volume = abs(float(np.linalg.det(np.asarray(lattice, dtype=np.float64)))) / k
+    shape = cells
+    return CellFields(count.reshape(shape), (count / volume).reshape(shape),
+                      flow.reshape(shape + (3,)), energy.reshape(shape),
+                      temperature.reshape(shape), flow_energy.reshape(shape),
+                      internal.reshape(shape), volume)
+
+
+def flow_ratio(fields):
+    """``S = sum_c (m/2) n_c U_c^2 / sum_c n_c T^H_c``: flow over internal kinetic energy.
+
+    With cells of equal volume the weights ``n_c`` are the counts ``N_c``, so ``S`` is the
+    kinetic energy of the flow field over the kinetic energy of the motion relative to
+    it. Empty cells contribute nothing; a cell holding one particle counts wholly as
+    flow.
+    """
+    internal = float(np.sum(fields.internal_energy))
+    flow = float(np.sum(fields.flow_energy))
+    return flow / internal if internal > 0 else math.inf if flow > 0 else math.nan
+
+
+def density_second_moment(count):
+    """Second moment of the cell densities about their mean, relative to the mean squared:
+    ``<(n_c - <n>)^2> / <n>^2`` over cells (equal volumes, so counts will do).
+
+    For ``N`` independent uniform particles in ``K`` cells its expectation is
+    ``(K - 1) / N`` (multinomial counts).
+    """
+    c = np.asarray(count, dtype=np.float64).ravel()
+    mean = c.mean()
+    return float(np.mean((c - mean) ** 2) / mean**2)
+
+
+def order_parameter(axes, directions):
+    """``Q_i = (3 (u_i . e_i)^2 - 1) / 2`` with ``e_i`` the unit vector of ``directions``.
+
+    Parameters
+    ----------
+    axes : (N, 3) array_like
+        Unit needle axes ``u_i``.
+    directions : (3,) or (N, 3) array_like
+        A fixed axis or one vector per needle (e.g. its velocity); need not be unit.
+        A zero vector gives ``nan``.
+
+    Returns
+    -------
+    (N,) ndarray in ``[-1/2, 1]``
+    """
+    u = np.asarray(axes, dtype=np.float64)
+    e = np.broadcast_to(np.asarray(directions, dtype=np.float64), u.shape)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cos2 = np.sum(u * e, axis=1) ** 2 / (np.sum(u * u, axis=1) * np.sum(e * e, axis=1))
+    return 1.5 * np.minimum(cos2, 1.0) - 0.5
+
+
+def random_orientation_probability(edges):
+    """Probability of each ``Q`` bin for axes independent of ``e`` and isotropic.
+
+    ``c = u . e`` is then uniform in ``[-1, 1]``, so ``|c| = sqrt((2 Q + 1) / 3)`` is
+    uniform in ``[0, 1]``: the density is ``p(Q) = 1 / sqrt(3 (2 Q + 1))`` on
+    ``[-1/2, 1]``, and the bin ``[a, b]`` holds ``sqrt((2b+1)/3) - sqrt((2a+1)/3)``.
+    """
+    q = np.clip(np.asarray(edges, dtype=np.float64), -0.5, 1.0)
+    return np.diff(np.sqrt((2.0 * q + 1.0) / 3.0))
+
+
+# ---------------------------------------------------------------------------------------
+# MDAnalysis analyses
+
+
+def _as_atomgroup(atoms):
+    """An ``AtomGroup`` from a Universe, AtomGroup, file name or ASE ``Atoms`` frames."""
+    import MDAnalysis as mda
+    from ase import Atoms
+
+    from . import mda as needles_mda
+
+    if isinstance(atoms, mda.core.groups.AtomGroup):
+        return atoms
+    if isinstance(atoms, mda.Universe):
+        return atoms.atoms
+    if isinstance(atoms, (str, os.PathLike)):
+        return mda.Universe(os.fspath(atoms)).atoms
+    if isinstance(atoms, (Atoms, needles_mda.AtomsFrames)) or (
+            isinstance(atoms, (list, tuple)) and atoms and isinstance(atoms[0], Atoms)):
+        return needles_mda.universe_from_atoms(atoms).atoms
+    raise TypeError(f"expected a Universe, AtomGroup, file name or ASE Atoms frames, "
+                    f"got {type(atoms).__name__}")
+
+
+class _SceneAnalysis(AnalysisBase):
+    """Shared frame access of the analyses: double-precision state of the atom group."""
+
+    def __init__(self, atoms, verbose=False, **kwargs):
+        self.atomgroup = _as_atomgroup(atoms)
+        super().__init__(self.atomgroup.universe.trajectory, verbose=verbose, **kwargs)
+        self._n_system = self.atomgroup.universe.atoms.n_atoms
+        self._ix = self.atomgroup.ix
+
+    def _data(self, name, required=True):
+        value = self._ts.data.get(name)
+        if value is None:
+            if required:
+                raise KeyError(f"frame {self._ts.frame} carries no {name!r} array")
+            return None
+        return np.asarray(value)[self._ix]
+
+    def _masses(self):
+        m = self._data("masses", required=False)
+        return self.atomgroup.masses.astype(np.float64) if m is None else m
+
+    def _velocities(self):
+        p = self._data("momenta", required=False)
+        m = self._data("masses", required=False)
+        if p is not None and m is not None:
+            return p / m[:, None]
+        return self.atomgroup.velocities.astype(np.float64)
+
+    def _lattice(self):
+        lattice = self._ts.data.get("lattice")
+        if lattice is None:
+            if self._ts.dimensions is None:
+                raise ValueError(f"frame {self._ts.frame} has no box")
+            lattice = self._ts.triclinic_dimensions
+        return np.asarray(lattice, dtype=np.float64)
+
+    def _current_lattice(self):
+        ts = self.atomgroup.universe.trajectory.ts
+        lattice = ts.data.get("lattice")
+        if lattice is None:
+            if ts.dimensions is None:
+                raise ValueError("the trajectory has no box")
+            lattice = ts.triclinic_dimensions
+        return np.asarray(lattice, dtype=np.float64)
+
+    def _prepare(self):
+        self.results.time = np.full(self.n_frames, np.nan)
+        self.results.collisions_per_particle = np.full(self.n_frames, np.nan)
+
+    def _single_frame(self):
+        i = self._frame_index
+        self.results.time[i] = self._ts.time
+        collisions = self._ts.data.get("collisions")
+        if collisions is not None:
+            self.results.collisions_per_particle[i] = 2.0 * float(collisions) / self._n_system
+
+
+class Temperatures(_SceneAnalysis):
+    """Translational and rotational temperature per frame.
+
+    ``T_tr = m <v^2> / 3`` and, for needles, ``T_rot = I <w^2> / 2`` (energies; physics.md
+    section 3), averaged over the atom group.
+
+    Parameters
+    ----------
+    atoms : Universe, AtomGroup, str or ase.Atoms frames
+        What to analyse (see the module documentation).
+
+    Attributes
+    ----------
+    results.T_tr, results.T_rot : (n_frames,) ndarray
+        ``T_rot`` is ``nan`` for spheres.
+    results.time, results.collisions_per_particle : (n_frames,) ndarray
+    """
+
+    def _prepare(self):
+        super()._prepare()
+        self.results.T_tr = np.full(self.n_frames, np.nan)
+        self.results.T_rot = np.full(self.n_frames, np.nan)
+
+    def _single_frame(self):
+        super()._single_frame()
+        i = self._frame_index
+        v = self._velocities()
+        m = self._masses()
+        n = len(m)
+        self.results.T_tr[i] = float(np.sum(m[:, None] * v * v)) / (3.0 * n)
+        w = self._data("angular_velocity", required=False)
+        if w is not None:
+            inertia = self._data("inertia")
+            self.results.T_rot[i] = 0.5 * float(np.sum(inertia[:, None] * w * w)) / n
+
+
+class HydrodynamicFields(_SceneAnalysis):
+    """Hydrodynamic fields on a grid of cells and the flow ratio ``S`` per frame.
+
+    Per cell (physics.md section 5; paper section V): number density ``n_c``, flow
+    velocity ``U_c = <v>_c`` (mass-weighted), translational energy per particle ``E^T_c``
+    and hydrodynamic temperature ``T^H_c = E^T_c - m U_c^2 / 2``; and
+    ``S = sum_c (m/2) n_c U_c^2 / sum_c n_c T^H_c``.
+
+    Parameters
+    ----------
+    atoms : Universe, AtomGroup, str or ase.Atoms frames
+        What to analyse (see the module documentation).
+    cells : int or 3 ints, optional
+        Cells along each cell vector; by default ``grid_shape`` with
+        ``particles_per_cell``, from the box of the trajectory's current frame.
+    particles_per_cell : float
+        Mean occupation aimed at when ``cells`` is not given (the paper: about 20).
+    store_fields : bool
+        Keep the fields of every frame (``n_frames x cells`` arrays); ``False`` keeps
+        only ``S``.
+
+    Attributes
+    ----------
+    results.S : (n_frames,) ndarray
+    results.density : (n_frames, *cells) ndarray
+        Number density per cell.
+    results.flow_velocity : (n_frames, *cells, 3) ndarray
+        ``nan`` in empty cells.
+    results.energy, results.temperature : (n_frames, *cells) ndarray
+        ``E^T`` and ``T^H`` per cell (``nan`` in empty cells).
+    results.cells : tuple of 3 int
+    results.cell_size : (3,) ndarray
+        Lengths of the cell edges (of the first analysed frame).
+    results.time, results.collisions_per_particle : (n_frames,) ndarray
+    """
+
+    def __init__(self, atoms, cells=None, particles_per_cell=PARTICLES_PER_CELL,
+                 store_fields=True, **kwargs):
+        super().__init__(atoms, **kwargs)
+        self.cells = _cells(cells, self._current_lattice(), self.atomgroup.n_atoms,
+                            particles_per_cell)
+        self.store_fields = bool(store_fields)
+
+    def _prepare(self):
+        super()._prepare()
+        self.results.cells = self.cells
+        self.results.S = np.full(self.n_frames, np.nan)
+        self.results.cell_size = None
+        if self.store_fields:
+            shape = (self.n_frames,) + self.cells
+            self.results.density = np.full(shape, np.nan)
+            self.results.flow_velocity = np.full(shape + (3,), np.nan)
+            self.results.energy = np.full(shape, np.nan)
+            self.results.temperature = np.full(shape, np.nan)
+
+    def _single_frame(self):
+        super()._single_frame()
+        i = self._frame_index
+        lattice = self._lattice()
+        fields = hydrodynamic_fields(self.atomgroup.positions, self._velocities(),
+                                     self._masses(), lattice, self.cells)
+        self.results.S[i] = flow_ratio(fields)
+        if self.results.cell_size is None:
+            self.results.cell_size = np.linalg.norm(lattice, axis=1) / np.asarray(self.cells)
+        if self.store_fields:
+            self.results.density[i] = fields.density
+            self.results.flow_velocity[i] = fields.flow_velocity
+            self.results.energy[i] = fields.energy
+            self.results.temperature[i] = fields.temperature
+
+
+class DensityFluctuations(_SceneAnalysis):
+    """Second moment of the density fluctuations on a grid of cells, per frame.
+
+    ``M2 = <(n_c - <n>)^2> / <n>^2`` over cells (paper section VII, where it grows six-fold
+    in 400 collisions per needle at ``n L^3 = 11.6``), and its ratio to the first
+    analysed frame.
+
+    Parameters
+    ----------
+    atoms : Universe, AtomGroup, str or ase.Atoms frames
+    cells : int or 3 ints, optional
+    particles_per_cell : float
+        As for ``HydrodynamicFields``.
+
+    Attributes
+    ----------
+    results.second_moment : (n_frames,) ndarray
+    results.ratio : (n_frames,) ndarray
+        ``second_moment / second_moment[0]``.
+    results.ideal : float
+        ``(K - 1) / N``: the expectation of ``M2`` for ``N`` independent uniform particles
+        in ``K`` cells (the homogeneous gas without correlations).
+    results.cells : tuple of 3 int
+    results.time, results.collisions_per_particle : (n_frames,) ndarray
+    """
+
+    def __init__(self, atoms, cells=None, particles_per_cell=PARTICLES_PER_CELL, **kwargs):
+        super().__init__(atoms, **kwargs)
+        self.cells = _cells(cells, self._current_lattice(), self.atomgroup.n_atoms,
+                            particles_per_cell)
+
+    def _prepare(self):
+        super()._prepare()
+        self.results.cells = self.cells
+        self.results.second_moment = np.full(self.n_frames, np.nan)
+        k = int(np.prod(self.cells))
+        self.results.ideal = (k - 1) / self.atomgroup.n_atoms
+
+    def _single_frame(self):
+        super()._single_frame()
+        ijk = cell_indices(self.atomgroup.positions, self._lattice(), self.cells)
+        count = np.bincount(np.ravel_multi_index(ijk.T, self.cells),
+                            minlength=int(np.prod(self.cells)))
+        self.results.second_moment[self._frame_index] = density_second_moment(count)
+
+    def _conclude(self):
+        m2 = self.results.second_moment
+        self.results.ratio = m2 / m2[0] if len(m2) else m2.copy()
+
+
+_AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
+
+
+class OrientationalOrder(_SceneAnalysis):
+    """Histogram of the quadrupolar order ``Q = (3 (u . e)^2 - 1) / 2`` per frame.
+
+    ``e`` is each needle's own velocity direction (paper Fig. 8: alignment with the
+    flow) or a fixed axis (global order). The prediction for axes oriented at random,
+    independently of ``e``, is ``p(Q) = 1 / sqrt(3 (2 Q + 1))`` on ``[-1/2, 1]``
+    (``random_orientation_probability``).
+
+    Parameters
+    ----------
+    atoms : Universe, AtomGroup, str or ase.Atoms frames
+        Needles (frames must carry ``axis``).
+    direction : "velocity", "x", "y", "z" or (3,) array_like
+        What ``Q`` is measured against.
+    bins : int or array_like
+        Number of equal bins on ``[-1/2, 1]``, or the bin edges.
+
+    Attributes
+    ----------
+    results.edges : (bins + 1,) ndarray
+    results.counts : (n_frames, bins) int ndarray
+        Needles per bin (needles at rest are left out when ``direction="velocity"``).
+    results.predicted : (n_frames, bins) ndarray
+        Expected counts for random orientations (same number of needles).
+    results.probability : (bins,) ndarray
+        Random-orientation probability of each bin.
+    results.mean_Q : (n_frames,) ndarray
+        ``<Q>`` (0 for random orientations; 1 all aligned with ``e``).
+    results.time, results.collisions_per_particle : (n_frames,) ndarray
+    """
+
+    def __init__(self, atoms, direction="velocity", bins=Q_BINS, **kwargs):
+        super().__init__(atoms, **kwargs)
+        if isinstance(direction, str):
+            if direction != "velocity" and direction not in _AXES:
+                raise ValueError(f"direction must be 'velocity', 'x', 'y', 'z' or a "
+                                 f"vector, got {direction!r}")
+            self.direction = direction if direction == "velocity" else np.array(
+                _AXES[direction])
+        else:
+            self.direction = np.asarray(direction, dtype=np.float64).reshape(3)
+            if not np.linalg.norm(self.direction) > 0:
+                raise ValueError("direction must be a non-zero vector")
+        if np.ndim(bins) == 0:
+            self.edges = np.linspace(-0.5, 1.0, int(bins) + 1)
+        else:
+            self.edges = np.asarray(bins, dtype=np.float64)
+
+    def _prepare(self):
+        super()._prepare()
+        nb = len(self.edges) - 1
+        self.results.edges = self.edges
+        self.results.probability = random_orientation_probability(self.edges)
+        self.results.counts = np.zeros((self.n_frames, nb), dtype=np.int64)
+        self.results.predicted = np.zeros((self.n_frames, nb))
+        self.results.mean_Q = np.full(self.n_frames, np.nan)
+
+    def _single_frame(self):
+        super()._single_frame()
+        i = self._frame_index
+        axes = self._data("axis")
+        e = self._velocities() if isinstance(self.direction, str) else self.direction
+        q = order_parameter(axes, e)
+        q = q[np.isfinite(q)]
+        self.results.counts[i] = np.histogram(q, bins=self.edges)[0]
+        self.results.predicted[i] = len(q) * self.results.probability
+        self.results.mean_Q[i] = float(np.mean(q)) if len(q) else np.nan

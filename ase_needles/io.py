@@ -8,6 +8,22 @@ Columns: ``species``, ``pos``, ``momenta``, ``masses`` and, for needles, ``axis`
 ``angular_velocity``, ``length``, ``inertia``, or, for spheres, ``diameter``. The comment
 line carries the ``Lattice`` and ``atoms.info`` (``time``, ``collisions``,
 ``restitution``, ``collision_time``, ...).
+
+Viewer columns follow the state, derived from it and written with 9 significant digits
+(single precision, enough for a picture); they are not part of the state and
+``read_trajectory`` drops them:
+
+- needles: ``orientation`` (4 components), the unit quaternion in (x, y, z, w) order that
+  rotates the local z axis onto ``axis`` (OVITO's ``Orientation`` property; ASE's own
+  quaternions are (w, x, y, z)), and ``aspherical_shape`` (3 components)
+  ``(r, r, L)`` with ``r = NEEDLE_DISPLAY_RADIUS * L`` (OVITO's ``Aspherical Shape``; for
+  its cylinder shape x is the radius and z the length along the local z axis). In OVITO,
+  set the particle shape to *Cylinder* (Particles visual element, or the particle type
+  ``X``) to see the needles as rods of their true length and direction;
+- spheres: ``radius`` (OVITO's ``Radius``), half the ``diameter``.
+
+``ase gui`` reads the files as they are (it draws every particle as a ball of the radius
+it keeps per element; the arrays can be inspected and used for colouring).
 """
 
 import io as _io
@@ -19,6 +35,42 @@ from ase.io.extxyz import key_val_dict_to_str
 from .scene import NEEDLE_ARRAYS, SPHERE_ARRAYS
 
 _SCALAR = "%.17g"
+#: significant digits of the viewer columns (derived from the state, for display only)
+_VIEWER = "%.9g"
+#: radius of the cylinder drawn for a needle, as a fraction of its length
+NEEDLE_DISPLAY_RADIUS = 0.02
+#: columns derived from the state for viewers; dropped by ``read_trajectory``
+VIEWER_ARRAYS = ("orientation", "aspherical_shape", "radius")
+
+
+def needle_orientation(axis):
+    """Unit quaternions, in (x, y, z, w) order, rotating the z axis onto each ``axis``.
+
+    The rotation is the shortest one, about ``z x u`` by the angle between ``z`` and
+    ``u``: ``q = (-u_y, u_x, 0, 1 + u_z) / sqrt(2 (1 + u_z))``. For ``u_z < 0`` the factor
+    ``1 + u_z`` is computed as ``(u_x^2 + u_y^2) / (1 - u_z)``, which keeps full precision
+    down to antiparallel axes; ``u = -z`` gives the half turn about x, ``(1, 0, 0, 0)``.
+
+    Parameters
+    ----------
+    axis : (N, 3) array_like
+        Unit vectors.
+
+    Returns
+    -------
+    (N, 4) ndarray
+        ``(x, y, z, w)`` per needle (OVITO's ``Orientation`` convention).
+    """
+    u = np.asarray(axis, dtype=np.float64).reshape(-1, 3)
+    ux, uy, uz = u[:, 0], u[:, 1], u[:, 2]
+    perp2 = ux * ux + uy * uy
+    with np.errstate(divide="ignore", invalid="ignore"):
+        one_plus = np.where(uz >= 0.0, 1.0 + uz, perp2 / (1.0 - uz))
+        norm = np.sqrt(2.0 * one_plus)
+        q = np.stack([-uy / norm, ux / norm, np.zeros_like(ux), one_plus / norm], axis=1)
+    flipped = ~(one_plus > 0.0)  # u = -z exactly: any half turn about an axis in xy
+    q[flipped] = (1.0, 0.0, 0.0, 0.0)
+    return q
 
 
 def _columns(atoms):
@@ -28,16 +80,32 @@ def _columns(atoms):
     return cols
 
 
+def _viewer_columns(atoms):
+    if "axis" in atoms.arrays:
+        length = np.asarray(atoms.arrays["length"], dtype=np.float64)
+        r = NEEDLE_DISPLAY_RADIUS * length
+        return [("orientation", needle_orientation(atoms.arrays["axis"])),
+                ("aspherical_shape", np.stack([r, r, length], axis=1))]
+    return [("radius", 0.5 * np.asarray(atoms.arrays["diameter"], dtype=np.float64))]
+
+
 def format_frame(atoms):
-    """The extended-XYZ text of one frame, every float with 17 significant digits."""
+    """The extended-XYZ text of one frame.
+
+    The state columns carry every float with 17 significant digits; the viewer columns
+    (``VIEWER_ARRAYS``, derived from the state) 9.
+    """
     n = len(atoms)
     cols = [("pos", atoms.positions)] + _columns(atoms)
+    viewer = _viewer_columns(atoms)
     props = ["species:S:1"]
     blocks = []
-    for name, value in cols:
+    formats = []
+    for k, (name, value) in enumerate(cols + viewer):
         value = np.asarray(value, dtype=np.float64).reshape(n, -1)
         props.append(f"{name}:R:{value.shape[1]}")
         blocks.append(value)
+        formats += [_SCALAR if k < len(cols) else _VIEWER] * value.shape[1]
     lattice = " ".join(repr(float(x)) for x in np.asarray(atoms.cell).T.reshape(9, order="F"))
     info = dict(atoms.info)
     info["pbc"] = atoms.get_pbc()
@@ -47,7 +115,7 @@ def format_frame(atoms):
     buf.write(f"{n}\n{comment}\n")
     symbols = atoms.get_chemical_symbols()
     # one format string for the whole row keeps this a single C-level formatting per line
-    fmt = "%s " + " ".join([_SCALAR] * data.shape[1]) + "\n"
+    fmt = "%s " + " ".join(formats) + "\n"
     for sym, rowdata in zip(symbols, data.tolist(), strict=True):
         buf.write(fmt % (sym, *rowdata))
     return buf.getvalue()
@@ -91,10 +159,19 @@ class ExtxyzWriter:
 
 
 def read_trajectory(filename, index=":"):
-    """Frames of a trajectory written here, as ASE ``Atoms`` (``ase.io.read``)."""
+    """Frames of a trajectory written here, as ASE ``Atoms`` (``ase.io.read``).
+
+    The viewer columns (``VIEWER_ARRAYS``) are dropped, so the frames carry the state
+    only and no derived array can go stale when a run continues from one.
+    """
     from ase.io import read
 
-    return read(filename, index=index, format="extxyz")
+    frames = read(filename, index=index, format="extxyz")
+    for atoms in frames if isinstance(frames, list) else [frames]:
+        for name in VIEWER_ARRAYS:
+            if name in atoms.arrays:
+                del atoms.arrays[name]
+    return frames
 
 
 def last_frame(filename):

@@ -70,7 +70,7 @@ def needle_gas(n, density, *, length=1.0, mass=1.0, k=6.0, temperature=1.0,
     side = length * (n / density) ** (1.0 / 3.0)
     inertia = mass * length**2 / (2.0 * k)
 
-    positions = rng.uniform(0.0, side, size=(n, 3))
+    positions = _spatial_order(rng.uniform(0.0, side, size=(n, 3)), side, length)
     axis = rng.normal(size=(n, 3))
     axis /= np.linalg.norm(axis, axis=1)[:, None]
     velocities = _thermal_velocities(rng, n, mass, temperature)
@@ -125,7 +125,8 @@ def sphere_gas(n, packing_fraction, *, diameter=1.0, mass=1.0, temperature=1.0, 
     grid = np.stack(np.meshgrid(*[np.arange(c) for c in cells], indexing="ij"),
                     axis=-1).reshape(-1, 3)
     sites = ((grid[:, None, :] + basis[None, :, :]).reshape(-1, 3) + 0.25) * a
-    positions = sites[rng.permutation(len(sites))[:n]].copy()
+    # random vacancies; sites stay in lattice order, so neighbours stay close in memory
+    positions = sites[np.sort(rng.choice(len(sites), size=n, replace=False))].copy()
     # where the lattice sites are closer than a diameter, the Monte Carlo grows the
     # spheres from the closest distance up to the diameter (a fluid compression)
     reached = _melt(positions, side, diameter, 0.2 * diameter, 200, 20_000,
@@ -138,6 +139,18 @@ def sphere_gas(n, packing_fraction, *, diameter=1.0, mass=1.0, temperature=1.0, 
     atoms.set_velocities(_thermal_velocities(rng, n, mass, temperature))
     atoms.set_array("diameter", np.full(n, float(diameter)))
     return atoms
+
+
+def _spatial_order(positions, side, cell):
+    """Positions sorted by the linked cell (of side about ``cell``) that holds them.
+
+    Particles are labelled arbitrarily in a random gas; giving neighbours nearby labels
+    keeps their data close in memory, which the event engine's cell searches reward.
+    """
+    nc = max(1, int(side / cell))
+    c = np.minimum((positions / (side / nc)).astype(np.int64), nc - 1)
+    key = (c[:, 2] * nc + c[:, 1]) * nc + c[:, 0]
+    return positions[np.argsort(key, kind="stable")]
 
 
 def _fcc_nearest(a):

@@ -1,0 +1,561 @@
+"""MDAnalysis reader and topology parser for extended-XYZ trajectories of needles.
+
+Importing this module (``import ase_needles`` does) registers, through MDAnalysis's
+reader and parser metaclasses,
+
+- ``ExtxyzReader`` (format ``"EXTXYZ"``): the coordinate reader, and
+- ``ExtxyzParser`` (format ``"EXTXYZ"``): the topology parser,
+
+so that, after ``import ase_needles.mda``,
+
+.. code-block:: python
+
+    import MDAnalysis as mda
+    import ase_needles.mda
+
+    u = mda.Universe("run.extxyz")          # chosen by the ".extxyz" extension
+    u = mda.Universe("run.xyz", format="EXTXYZ")   # any other name: force it
+    for ts in u.trajectory:
+        ts.positions, ts.velocities, ts.dimensions, ts.time
+        ts.data["axis"], ts.data["angular_velocity"], ts.data["collisions"]
+
+MDAnalysis 2.11 has no extended-XYZ reader of its own (its ``XYZ`` reader drops the box
+and every extra column) and no reader for ``.extxyz`` names, so nothing is displaced.
+
+The reader indexes the file in one pass (the byte offset of every frame, found by
+counting newlines in large blocks) and then reads any frame on demand; it never holds
+more than one frame. A truncated last frame (a run stopped while writing) is left out.
+Measured on a 2-core Xeon for 10^4 needles and 10^3 frames (a 3.2 GB file in the page
+cache): ``Universe`` opens in 4.3 s, iteration takes 61 ms per frame (16 frames/s, about
+a minute for the file; the time is NumPy's text parsing of the 22 columns), a random
+frame 55 ms, and the process stays at 0.3 GB.
+
+Per frame:
+
+- ``ts.positions`` from ``pos``; ``ts.velocities`` from ``momenta / masses`` (or a
+  ``velo`` column); MDAnalysis keeps both in single precision (``float32``);
+- ``ts.dimensions`` from ``Lattice`` (``None`` without one), ``ts.data["lattice"]`` the
+  cell vectors as rows in double precision;
+- ``ts.time`` from the comment line's ``time`` (else ``frame * dt``);
+- ``ts.data[name]`` for every other numeric column, in double precision and exactly as
+  ``ase.io.read`` gives it: ``momenta``, ``masses``, ``axis``, ``angular_velocity``,
+  ``length``, ``inertia`` or ``diameter``, and the viewer columns; one-component
+  columns have shape ``(N,)``;
+- ``ts.data[key]`` for every scalar of the comment line (``collisions``,
+  ``restitution``, ``collision_time``, ...).
+
+String and logical columns other than ``species`` are skipped. Units are the
+simulation's reduced units: MDAnalysis's unit conversion is not applied (``units`` are
+``None``).
+
+``universe_from_atoms(frames)`` gives the same per-frame view of a list of ASE ``Atoms``,
+and ``needle_axes(atomgroup)`` / ``angular_velocities(atomgroup)`` pick the current
+frame's arrays for an atom group.
+"""
+
+import numpy as np
+from ase.io.extxyz import key_val_str_to_dict
+from MDAnalysis.coordinates import base
+from MDAnalysis.coordinates.timestep import Timestep
+from MDAnalysis.core.topology import Topology
+from MDAnalysis.core.topologyattrs import (
+    Atomids,
+    Atomnames,
+    Atomtypes,
+    Masses,
+    Resids,
+    Resnums,
+    Segids,
+)
+from MDAnalysis.lib.mdamath import triclinic_box
+from MDAnalysis.lib.picklable_file_io import pickle_open
+from MDAnalysis.lib.util import store_init_arguments
+from MDAnalysis.topology.base import TopologyReaderBase
+
+#: the format name registered with MDAnalysis (also the extension it picks up)
+FORMAT = "EXTXYZ"
+#: bytes read per block while indexing a file
+INDEX_BLOCK = 1 << 26
+
+_POSITION_NAMES = ("pos", "positions")
+_VELOCITY_NAMES = ("velo", "vel", "velocities")
+#: Timestep data keys that MDAnalysis owns: comment-line keys of these names are skipped
+_RESERVED = ("dt", "time_offset")
+
+
+# ---------------------------------------------------------------------------------------
+# the file format
+
+
+def parse_properties(spec):
+    """Column layout from an extended-XYZ ``Properties`` string.
+
+    Parameters
+    ----------
+    spec : str
+        For example ``"species:S:1:pos:R:3:masses:R:1"``.
+
+    Returns
+    -------
+    list of (name, kind, first_token, n_tokens)
+        ``kind`` is ``"S"``, ``"R"``, ``"I"`` or ``"L"``; ``first_token`` the column's
+        position among the whitespace-separated tokens of a particle line.
+    """
+    parts = spec.split(":")
+    if len(parts) % 3:
+        raise ValueError(f"malformed Properties string {spec!r}")
+    layout, first = [], 0
+    for j in range(0, len(parts), 3):
+        name, kind, count = parts[j], parts[j + 1].upper(), int(parts[j + 2])
+        if kind not in "SRIL" or count < 1:
+            raise ValueError(f"malformed Properties entry {name}:{kind}:{count}")
+        layout.append((name, kind, first, count))
+        first += count
+    return layout
+
+
+def index_frames(filename, block=INDEX_BLOCK):
+    """Byte offsets of the frames of an extended-XYZ file, in one pass.
+
+    Every frame must hold the number of particles given on the file's first line (a
+    ``Universe`` has a fixed number of atoms); a frame that does not raises
+    ``ValueError``. An incomplete last frame is left out.
+
+    Returns
+    -------
+    n_atoms : int
+    offsets : (n_frames + 1,) int64 ndarray
+        Frame ``k`` is the byte range ``offsets[k]:offsets[k + 1]``.
+    """
+    with open(filename, "rb") as f:
+        first = f.readline()
+        try:
+            n_atoms = int(first.split()[0])
+        except (ValueError, IndexError):
+            raise ValueError(f"{filename}: the first line must give the number of "
+                             f"particles, got {first[:80]!r}") from None
+        per_frame = n_atoms + 2
+        f.seek(0)
+        ends = []
+        lines = 0  # newlines seen before the current block
+        position = 0
+        last_byte = b"\n"
+        while True:
+            chunk = f.read(block)
+            if not chunk:
+                break
+            newline = np.flatnonzero(np.frombuffer(chunk, dtype=np.uint8) == 10)
+            # the newline ending line l (0-based) ends a frame when (l + 1) % per_frame == 0
+            first_end = (-lines - 1) % per_frame
+            ends.append(newline[first_end::per_frame] + position + 1)
+            lines += len(newline)
+            position += len(chunk)
+            last_byte = chunk[-1:]
+        if last_byte != b"\n" and position > 0 and (lines + 1) % per_frame == 0:
+            ends.append(np.array([position]))  # last line without its newline
+        offsets = np.concatenate([[0]] + ends).astype(np.int64)
+        # every frame must start with the same particle count
+        for k, start in enumerate(offsets[:-1]):
+            f.seek(start)
+            head = f.readline().split()
+            if not head or int(head[0]) != n_atoms:
+                raise ValueError(
+                    f"{filename}: frame {k} does not hold {n_atoms} particles as the first "
+                    f"does (line: {head[:1]}); a Universe needs the same number in every "
+                    "frame")
+    return n_atoms, offsets
+
+
+def _parse_comment(comment):
+    info = key_val_str_to_dict(comment)
+    lattice = info.pop("Lattice", None)
+    spec = info.pop("Properties", "species:S:1:pos:R:3")
+    info.pop("pbc", None)
+    if lattice is not None:
+        lattice = np.asarray(lattice, dtype=np.float64).reshape(3, 3)
+    return lattice, spec, info
+
+
+class _Layout:
+    """What to read from each particle line, for one ``Properties`` string."""
+
+    def __init__(self, spec):
+        self.columns = parse_properties(spec)
+        self.n_tokens = sum(c[3] for c in self.columns)
+        numeric = [c for c in self.columns if c[1] in "RI"]
+        self.usecols = [c[2] + j for c in numeric for j in range(c[3])]
+        self.fields = []  # (name, kind, slice into the numeric block, n_tokens)
+        k = 0
+        for name, kind, _, count in numeric:
+            self.fields.append((name, kind, slice(k, k + count), count))
+            k += count
+        self.species_token = next((c[2] for c in self.columns if c[0] == "species"), None)
+
+
+def _parse_block(body, n_atoms, layout):
+    """The numeric columns of ``n_atoms`` particle lines as one float64 array."""
+    lines = body.decode().splitlines()[:n_atoms]
+    if len(lines) != n_atoms:
+        raise EOFError(f"frame holds {len(lines)} particle lines, expected {n_atoms}")
+    if not layout.usecols:
+        return np.empty((n_atoms, 0)), lines
+    data = np.loadtxt(lines, usecols=layout.usecols, dtype=np.float64, ndmin=2,
+                      comments=None)
+    return data, lines
+
+
+def read_frame_arrays(block, n_atoms, layouts=None, species=False):
+    """Parse the bytes of one extended-XYZ frame.
+
+    Parameters
+    ----------
+    block : bytes
+        The frame: count line, comment line, ``n_atoms`` particle lines.
+    n_atoms : int
+    layouts : dict, optional
+        Cache of parsed ``Properties`` strings, reused across frames.
+    species : bool
+        Also return the ``species`` column (always when momenta come without masses,
+        which then follow from the species as in ASE).
+
+    Returns
+    -------
+    lattice : (3, 3) ndarray or None
+    info : dict
+        The comment line's scalars and strings.
+    arrays : dict
+        Numeric columns by name, float64 (int64 for ``I`` columns), ``(N,)`` for one
+        component, plus ``"species"`` (a list of str) when asked for and present.
+    """
+    first = block.index(b"\n")
+    second = block.index(b"\n", first + 1)
+    lattice, spec, info = _parse_comment(block[first + 1:second].decode())
+    if layouts is None:
+        layouts = {}
+    layout = layouts.get(spec)
+    if layout is None:
+        layout = layouts[spec] = _Layout(spec)
+    data, lines = _parse_block(block[second + 1:], n_atoms, layout)
+    arrays = {}
+    for name, kind, cols, count in layout.fields:
+        value = data[:, cols]
+        if kind == "I":
+            value = value.astype(np.int64)
+        arrays[name] = value[:, 0].copy() if count == 1 else np.ascontiguousarray(value)
+    species = species or ("momenta" in arrays and "masses" not in arrays)
+    if species and layout.species_token is not None:
+        arrays["species"] = [ln.split()[layout.species_token] for ln in lines]
+    return lattice, info, arrays
+
+
+def _ase_masses(species):
+    from ase.data import atomic_masses, atomic_numbers
+
+    return np.array([atomic_masses[atomic_numbers.get(s, 0)] for s in species])
+
+
+def _velocities(arrays):
+    """Velocities from ``momenta / masses`` (ASE's definition) or a velocity column."""
+    for name in _VELOCITY_NAMES:
+        if name in arrays:
+            return arrays[name]
+    if "momenta" in arrays:
+        masses = arrays.get("masses")
+        if masses is None:  # ASE's default masses, as ase.io.read would give
+            masses = _ase_masses(arrays.get("species", []))
+        return arrays["momenta"] / masses[:, None]
+    return None
+
+
+def _fill_timestep(ts, frame, lattice, info, arrays, old_keys):
+    """Write one frame's content into an MDAnalysis ``Timestep``; return its data keys."""
+    ts.frame = frame
+    for key in old_keys:
+        ts.data.pop(key, None)
+    keys = set()
+    positions = next((arrays[n] for n in _POSITION_NAMES if n in arrays), None)
+    if positions is None:
+        raise ValueError("frame has no 'pos' column")
+    ts.positions = positions
+    velocities = _velocities(arrays)
+    if velocities is not None:
+        ts.has_velocities = True
+        ts.velocities = velocities
+    else:
+        ts.has_velocities = False
+    if lattice is not None:
+        ts.dimensions = triclinic_box(*lattice)
+        ts.data["lattice"] = lattice
+        keys.add("lattice")
+    else:
+        ts.dimensions = None
+    for name, value in arrays.items():
+        if name in _POSITION_NAMES or name == "species":
+            continue
+        ts.data[name] = value
+        keys.add(name)
+    for key, value in info.items():
+        if key in _RESERVED:
+            continue
+        if isinstance(value, (bool, int, float, str, np.integer, np.floating, np.bool_)):
+            ts.data[key] = value
+            keys.add(key)
+    return keys
+
+
+# ---------------------------------------------------------------------------------------
+# MDAnalysis extension points
+
+
+class ExtxyzReader(base.ReaderBase):
+    """MDAnalysis reader for extended-XYZ trajectories (format ``"EXTXYZ"``).
+
+    Parameters
+    ----------
+    filename : str or path
+        Extended-XYZ file; every frame must hold the same number of particles.
+    **kwargs
+        ``dt`` and ``time_offset`` as for any MDAnalysis reader (``dt`` is only used
+        when frames carry no ``time``).
+
+    Notes
+    -----
+    See the module documentation for what each frame's ``Timestep`` carries.
+    Registration happens on class creation (MDAnalysis's reader metaclass), i.e. on
+    ``import ase_needles.mda``.
+    """
+
+    format = FORMAT
+    units = {"time": None, "length": None, "velocity": None}
+    _Timestep = Timestep
+
+    @store_init_arguments
+    def __init__(self, filename, **kwargs):
+        super().__init__(filename, **kwargs)
+        self.n_atoms, self._offsets = index_frames(self.filename)
+        self.n_frames = len(self._offsets) - 1
+        if self.n_frames < 1:
+            raise ValueError(f"{self.filename}: no complete frame")
+        self._layouts = {}
+        self._keys = set()
+        self._file = pickle_open(self.filename, "rb")
+        self.ts = self._Timestep(self.n_atoms, velocities=True, reader=self,
+                                 **self._ts_kwargs)
+        self._read_frame(0)
+
+    @classmethod
+    def parse_n_atoms(cls, filename, **kwargs):
+        with open(filename, "rb") as f:
+            return int(f.readline().split()[0])
+
+    def _read_block(self, frame):
+        start, end = self._offsets[frame], self._offsets[frame + 1]
+        self._file.seek(start)
+        return self._file.read(end - start)
+
+    def _read_frame(self, frame):
+        lattice, info, arrays = read_frame_arrays(self._read_block(frame), self.n_atoms,
+                                                  self._layouts)
+        self._keys = _fill_timestep(self.ts, frame, lattice, info, arrays, self._keys)
+        if "time" not in info:
+            self.ts.data.pop("time", None)
+        return self.ts
+
+    def _read_next_timestep(self, ts=None):
+        frame = self.ts.frame + 1
+        if frame >= self.n_frames:
+            raise EOFError("end of trajectory")
+        self._read_frame(frame)
+        if ts is not None and ts is not self.ts:
+            ts.__setstate__(self.ts.__getstate__())  # the caller's own Timestep
+            return ts
+        return self.ts
+
+    def _reopen(self):
+        self.ts.frame = -1
+
+    def _get_dt(self):
+        """Time between the first two frames (frames need not be equally spaced)."""
+        if self.n_frames < 2:
+            raise AttributeError("a single frame has no dt")
+        times = []
+        for k in (0, 1):
+            self._file.seek(self._offsets[k])
+            self._file.readline()
+            _, _, info = _parse_comment(self._file.readline().decode())
+            if "time" not in info:
+                raise AttributeError("frames carry no time")
+            times.append(float(info["time"]))
+        return times[1] - times[0]
+
+    def close(self):
+        """Close the trajectory file."""
+        f = getattr(self, "_file", None)
+        if f is not None and not f.closed:
+            f.close()
+
+
+def _topology(names, masses):
+    n = len(names)
+    names = np.asarray(names, dtype=object)
+    attrs = [Atomnames(names), Atomtypes(names.copy()), Atomids(np.arange(1, n + 1)),
+             Resids(np.array([1])), Resnums(np.array([1])),
+             Segids(np.array(["SYSTEM"], dtype=object))]
+    if masses is not None:
+        attrs.append(Masses(np.asarray(masses, dtype=np.float64)))
+    return Topology(n, 1, 1, attrs=attrs)
+
+
+class ExtxyzParser(TopologyReaderBase):
+    """MDAnalysis topology parser for extended-XYZ files (format ``"EXTXYZ"``).
+
+    Creates, from the first frame: ``names`` and ``types`` (the ``species`` column),
+    ``masses`` (the ``masses`` column, else ASE's default mass of each species, as
+    ``ase.io.read`` gives), ``ids``, one residue and one segment. Nothing is guessed.
+    """
+
+    format = FORMAT
+
+    def parse(self, **kwargs):
+        """Read the first frame and return the MDAnalysis ``Topology``."""
+        with open(self.filename, "rb") as f:
+            n_atoms = int(f.readline().split()[0])
+            block = [b"%d\n" % n_atoms, f.readline()]
+            for _ in range(n_atoms):
+                block.append(f.readline())
+        _, _, arrays = read_frame_arrays(b"".join(block), n_atoms, species=True)
+        names = arrays.get("species", ["X"] * n_atoms)
+        masses = arrays.get("masses")
+        if masses is None:
+            masses = _ase_masses(names)
+        return _topology(names, masses)
+
+
+# ---------------------------------------------------------------------------------------
+# lists of ASE Atoms
+
+
+class AtomsFrames:
+    """A sequence of ASE ``Atoms`` handed to ``AtomsReader`` (a plain list would be taken
+    by MDAnalysis for a list of files)."""
+
+    def __init__(self, frames):
+        from ase import Atoms
+
+        if isinstance(frames, Atoms):
+            frames = [frames]
+        self.frames = list(frames)
+        if not self.frames:
+            raise ValueError("no frames")
+        n = len(self.frames[0])
+        if any(len(a) != n for a in self.frames):
+            raise ValueError("every frame must hold the same number of particles")
+
+    def __repr__(self):
+        return f"<AtomsFrames of {len(self.frames)} frames>"
+
+
+def _arrays_of_atoms(atoms):
+    arrays = {name: np.array(value, dtype=np.float64 if value.dtype.kind == "f" else None)
+              for name, value in atoms.arrays.items() if name not in ("numbers", "positions")}
+    arrays["pos"] = np.asarray(atoms.positions, dtype=np.float64)
+    arrays["masses"] = atoms.get_masses()
+    arrays["momenta"] = atoms.get_momenta()
+    lattice = np.array(atoms.cell, dtype=np.float64) if atoms.cell.rank == 3 else None
+    return lattice, dict(atoms.info), arrays
+
+
+class AtomsReader(base.ReaderBase):
+    """MDAnalysis reader over a list of ASE ``Atoms`` held in memory.
+
+    Each frame's ``Timestep`` carries what ``ExtxyzReader`` gives for the same frame
+    written to a file: positions, velocities (``momenta / masses``), dimensions,
+    ``time`` and ``ts.data`` with every array of ``atoms.arrays`` (``axis``,
+    ``angular_velocity``, ...), ``momenta``, ``masses``, ``lattice`` and the scalars of
+    ``atoms.info``. Build a ``Universe`` with ``universe_from_atoms``.
+    """
+
+    units = {"time": None, "length": None, "velocity": None}
+    _Timestep = Timestep
+
+    @store_init_arguments
+    def __init__(self, filename, **kwargs):
+        frames = filename if isinstance(filename, AtomsFrames) else AtomsFrames(filename)
+        super().__init__(repr(frames), **kwargs)
+        self._frames = frames.frames
+        self.n_atoms = len(self._frames[0])
+        self.n_frames = len(self._frames)
+        self._keys = set()
+        self.ts = self._Timestep(self.n_atoms, velocities=True, reader=self,
+                                 **self._ts_kwargs)
+        self._read_frame(0)
+
+    def _read_frame(self, frame):
+        lattice, info, arrays = _arrays_of_atoms(self._frames[frame])
+        self._keys = _fill_timestep(self.ts, frame, lattice, info, arrays, self._keys)
+        if "time" not in info:
+            self.ts.data.pop("time", None)
+        return self.ts
+
+    def _read_next_timestep(self, ts=None):
+        frame = self.ts.frame + 1
+        if frame >= self.n_frames:
+            raise EOFError("end of frames")
+        return self._read_frame(frame)
+
+    def _reopen(self):
+        self.ts.frame = -1
+
+    def _get_dt(self):
+        if self.n_frames < 2 or not all("time" in self._frames[k].info for k in (0, 1)):
+            raise AttributeError("no time information")
+        return float(self._frames[1].info["time"]) - float(self._frames[0].info["time"])
+
+    def close(self):
+        """Nothing to close: the frames are in memory."""
+
+
+def universe_from_atoms(frames):
+    """An MDAnalysis ``Universe`` over ASE ``Atoms`` frames, without writing a file.
+
+    Parameters
+    ----------
+    frames : ase.Atoms or sequence of ase.Atoms
+        Frames with the same number of particles (a scene and its later states).
+
+    Returns
+    -------
+    MDAnalysis.Universe
+        Names, types and masses from the first frame; the trajectory is an
+        ``AtomsReader``.
+    """
+    import MDAnalysis as mda
+
+    frames = frames if isinstance(frames, AtomsFrames) else AtomsFrames(frames)
+    first = frames.frames[0]
+    top = _topology(first.get_chemical_symbols(), first.get_masses())
+    return mda.Universe(top, frames, format=AtomsReader)
+
+
+# ---------------------------------------------------------------------------------------
+# per-frame arrays of an atom group
+
+
+def _frame_array(atomgroup, name):
+    ts = atomgroup.universe.trajectory.ts
+    try:
+        value = ts.data[name]
+    except KeyError:
+        raise KeyError(f"frame {ts.frame} carries no {name!r} array (a sphere scene, or "
+                       "a file not written by ase_needles?)") from None
+    return np.asarray(value)[atomgroup.ix]
+
+
+def needle_axes(atomgroup):
+    """Unit axes of the needles of ``atomgroup`` in the current frame, ``(n, 3)``."""
+    return _frame_array(atomgroup, "axis")
+
+
+def angular_velocities(atomgroup):
+    """Angular velocities of the needles of ``atomgroup`` in the current frame."""
+    return _frame_array(atomgroup, "angular_velocity")
