@@ -300,6 +300,8 @@ def _fill_timestep(ts, frame, lattice, info, arrays, old_keys):
         if isinstance(value, (bool, int, float, str, np.integer, np.floating, np.bool_)):
             ts.data[key] = value
             keys.add(key)
+    if "time" not in info:
+        ts.data.pop("time", None)
     return keys
 
 
@@ -357,8 +359,6 @@ class ExtxyzReader(base.ReaderBase):
         lattice, info, arrays = read_frame_arrays(self._read_block(frame), self.n_atoms,
                                                   self._layouts)
         self._keys = _fill_timestep(self.ts, frame, lattice, info, arrays, self._keys)
-        if "time" not in info:
-            self.ts.data.pop("time", None)
         return self.ts
 
     def _read_next_timestep(self, ts=None):
@@ -493,8 +493,6 @@ class AtomsReader(base.ReaderBase):
     def _read_frame(self, frame):
         lattice, info, arrays = _arrays_of_atoms(self._frames[frame])
         self._keys = _fill_timestep(self.ts, frame, lattice, info, arrays, self._keys)
-        if "time" not in info:
-            self.ts.data.pop("time", None)
         return self.ts
 
     def _read_next_timestep(self, ts=None):
