@@ -106,7 +106,8 @@ def segment_distance(r12, u1, u2, half1, half2):
     """Distance between two rods (centres ``r12`` apart, unit axes, half-lengths).
 
     The closest points of the lines, clamped to the rods in turn (Ericson, *Real-Time
-    Collision Detection*, 5.1.9).
+    Collision Detection*, 5.1.9). Rods within about ``1e-7`` rad of parallel are treated as
+    parallel, which is exact for parallel rods and off by about angle x length otherwise.
     """
     b = dot(u1, u2)
     c = dot(u1, r12)
@@ -231,7 +232,9 @@ def contact_time(r, v, u1, om1, u2, om2, length1, length2, tau_start, tau_end, g
         gap = segment_distance(axpy(t, v, r), a, b, 0.5 * length1, 0.5 * length2)
         if gap <= near:
             break
-        t += gap / vmax
+        # keep half the switch distance in hand: the distance of nearly parallel rods is
+        # taken as for parallel ones, off by about angle x length
+        t += (gap - 0.5 * near) / vmax
         if t >= hi:
             return np.inf, 0
     f, fp = _contact_function(t, r, v, u1, p1, w1, u2, p2, w2)

@@ -320,3 +320,28 @@ def test_contact_at_the_start_of_the_interval(w1):
     """Two rods touching at their centres now (f = 0, s1 = s2 = 0), needle 1 moving
     through needle 2 at speed 1: the contact is at tau = 0, inside [0, inf)."""
     assert kernel_time((0, 0, 0), (0, 0, 0), X, Y, v1=(0, 0, -1.0), w1=w1) == 0.0
+
+
+def test_segment_distance_against_brute_force_minimum():
+    """The rod-rod distance behind the search's first stage: against the minimum over a
+    fine grid of points on both rods (grid error at most h/sqrt(2), h the spacing)."""
+    rng = np.random.default_rng(7)
+    m = 1201
+    for _ in range(40):
+        u1, u2 = (x / np.linalg.norm(x) for x in rng.normal(size=(2, 3)))
+        if rng.random() < 0.2:
+            u2 = u1 + 1e-9 * rng.normal(size=3)  # nearly parallel
+            u2 /= np.linalg.norm(u2)
+        half1, half2 = rng.uniform(0.2, 1.0, size=2)
+        r12 = rng.normal(scale=0.8, size=3)
+        s = np.linspace(-half1, half1, m)
+        t = np.linspace(-half2, half2, m)
+        p1 = r12 + s[:, None] * u1
+        p2 = t[:, None] * u2
+        grid = np.sqrt(((p1[:, None, :] - p2[None, :, :]) ** 2).sum(-1)).min()
+        got = nk.segment_distance(tuple(r12), tuple(u1), tuple(u2), half1, half2)
+        h = 2 * max(half1, half2) / (m - 1)
+        # nearly parallel rods are taken as parallel: off by about angle x length
+        angle = math.asin(min(1.0, float(np.linalg.norm(np.cross(u1, u2)))))
+        assert got <= grid + 1e-12 + 2 * angle * (half1 + half2)
+        assert got >= grid - h / math.sqrt(2)
