@@ -31,6 +31,9 @@ COLLISION_TIME_FRACTION = 1e-3
 DEFAULT_GRAZE = 1e-9
 #: events processed between returns to Python (progress, Ctrl-C)
 EVENT_BUDGET = 500_000
+#: collisions per particle per mean free time beyond which a run is stopped as collapsed
+#: (a homogeneous gas has about 1; chattering needle pairs raise it to a few)
+RUNAWAY_RATE = 1e4
 
 
 def mean_free_time(atoms, kind=None):
@@ -222,8 +225,6 @@ class EventDrivenDynamics(MolecularDynamics):
         velocities enter, and free flight does not change them, so this runs between
         event budgets without synchronising.
         """
-        if not self.adaptive_collision_time:
-            return
         p = self.engine.particles
         arrays = dict(mass=p.mass, vel=p.vel)
         if self.kind == "needles":
@@ -232,6 +233,9 @@ class EventDrivenDynamics(MolecularDynamics):
         else:
             arrays.update(diameter=p.diameter)
         tau = _mean_free_time(self.kind, self.atoms.get_volume(), **arrays)
+        self._mean_free_time = tau
+        if not self.adaptive_collision_time:
+            return
         self.collision_time = COLLISION_TIME_FRACTION * tau if math.isfinite(tau) else 0.0
         self.engine.book.params[eng.P_COLLISION_TIME] = self.collision_time
 
@@ -240,13 +244,15 @@ class EventDrivenDynamics(MolecularDynamics):
         try:
             while True:
                 self._update_collision_time()
+                c0, t0 = self.engine.collisions, self._engine_now()
                 status = self.engine.advance(time, collisions, EVENT_BUDGET)
                 if bar is not None:
                     bar.set_postfix_str(f"coll/N={self.collisions_per_particle:.4g}",
                                         refresh=False)
                 if status != eng.EVENT_BUDGET:
                     break
-        except KeyboardInterrupt:
+                self._check_runaway(self.engine.collisions - c0, self._engine_now() - t0)
+        except (KeyboardInterrupt, RuntimeError):
             # between event budgets the state is consistent: hand it over and stop
             self.engine.synchronise()
             self._sync_atoms()
@@ -255,6 +261,24 @@ class EventDrivenDynamics(MolecularDynamics):
             raise RuntimeError("no further events will ever happen (nothing moves): "
                                "give a finite time to advance to")
         self._sync_atoms()
+
+    def _engine_now(self):
+        """Time of the last processed event (the engine need not be synchronised)."""
+        return self.engine.clock + float(self.engine.book.now[0])
+
+    def _check_runaway(self, collisions, elapsed):
+        """Stop a run whose collisions no longer advance time: inelastic collapse."""
+        tau = self._mean_free_time
+        if collisions == 0 or not math.isfinite(tau):
+            return
+        per_particle = 2.0 * collisions / len(self.atoms)
+        if elapsed <= 0 or per_particle / (elapsed / tau) > RUNAWAY_RATE:
+            raise RuntimeError(
+                f"inelastic collapse: {collisions} collisions advanced the time by only "
+                f"{elapsed:.3g} ({elapsed / tau:.3g} mean free times) at t = "
+                f"{self._engine_now():.6g}; pairs are in sustained contact, which hard-core "
+                "dynamics cannot represent. Use a larger collision_time (TC model) or a "
+                "restitution away from 0.")
 
     # ------------------------------------------------------------------ ASE interface
 

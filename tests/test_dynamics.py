@@ -197,3 +197,17 @@ def test_interrupt_leaves_atoms_consistent(needles, monkeypatch):
     monkeypatch.setattr(engine, "advance", real)
     dyn.run(1)
     assert dyn.get_time() == pytest.approx(t_stop + 10.0)
+
+
+def test_collapse_stops_with_a_clear_error(monkeypatch):
+    """e = 0 without the TC model: colliding pairs stay in contact and re-collide at ever
+    shorter intervals; the run must stop and say why instead of running forever."""
+    import ase_needles.dynamics
+
+    monkeypatch.setattr(ase_needles.dynamics, "EVENT_BUDGET", 50_000)  # check sooner
+    atoms = needle_gas(60, 60 / 27.0, seed=3)
+    dyn = EventDrivenDynamics(atoms, 50.0, restitution=0.0, collision_time=0.0)
+    with pytest.raises(RuntimeError, match="inelastic collapse"):
+        dyn.run(1)
+    assert atoms.info["time"] == dyn.get_time() < 50.0  # the state is handed over
+    assert np.all(np.isfinite(atoms.get_velocities()))
