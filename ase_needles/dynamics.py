@@ -355,8 +355,9 @@ class EventDrivenDynamics(MolecularDynamics):
         if t_end <= t_start:
             return self._irun(0, None)
         if math.isfinite(t_end):
-            count = 1 + math.floor(samples_per_decade * math.log10((t_end - t_start) / self.dt))
-            count = max(count, 0) + 1
+            # samples j = 0 .. floor(spd log10(span/dt)), plus the one clamped to t_end
+            decades = math.log10((t_end - t_start) / self.dt)
+            count = max(2 + math.floor(samples_per_decade * decades), 1)
         else:
             count = sys.maxsize
 
