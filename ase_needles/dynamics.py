@@ -14,6 +14,7 @@ and extended-XYZ frames. ``atoms.get_kinetic_energy()`` stays the translational 
 
 import math
 import sys
+import warnings
 
 import numpy as np
 from ase.md.md import MolecularDynamics
@@ -25,7 +26,7 @@ from .analysis import rotational_energy, translational_energy
 from .io import ExtxyzWriter
 from .scene import scene_kind
 
-#: default TC-model time as a fraction of the initial mean free time
+#: TC-model time of the adaptive model, as a fraction of the current mean free time
 COLLISION_TIME_FRACTION = 1e-3
 #: default smallest step of the needle contact search (see ``needle_kernels``)
 DEFAULT_GRAZE = 1e-9
@@ -94,13 +95,19 @@ class EventDrivenDynamics(MolecularDynamics):
         ``E_rot`` per particle, ``T_tr/T_rot`` (rotation columns only for needles).
     loginterval : int
         Samples between log lines and trajectory frames.
-    collision_time : float, optional
-        TC-model time ``t_c`` (Luding & McNamara 1998): a collision less than ``t_c`` after
-        either partner's previous collision is elastic, which stops inelastic collapse.
-        Default (``None``): ``COLLISION_TIME_FRACTION`` (1e-3) of the current mean free
-        time, updated as the gas cools. A number fixes ``t_c``; 0 switches the model off
-        (a true collapse then ends only when the contact search's ``graze`` step skips a
-        contact).
+    collision_time : float or "adaptive", optional
+        TC model (Luding & McNamara 1998): a collision less than ``t_c`` after either
+        partner's previous collision is elastic, which stops inelastic collapse.
+        ``"adaptive"``: ``t_c`` is ``COLLISION_TIME_FRACTION`` (1e-3) of the current mean
+        free time, following the cooling continuously. A number fixes ``t_c``; 0 switches
+        the model off. Default (``None``): off, which is exact hard-core dynamics, and
+        switched to ``"adaptive"`` with a ``RuntimeWarning`` if the run collapses (see
+        ``RUNAWAY_RATE``). The model's price, measured (``docs/performance.md``): every
+        pair of needles pressed together by rotation rattles elastically at intervals of
+        ``t_c`` while in contact, so a small ``t_c`` multiplies the collision count (1e-3
+        of the mean free time adds about 10% of collisions at ``e = 0.8``, 1e-6 a
+        hundredfold), and a large one biases the cooling (1e-2: energy several percent
+        high by ``E/E0 = 0.02``).
     graze : float
         Smallest step of the needle contact search relative to ``R / max|f'|``; grazing
         contacts shallower than about ``graze**2`` needle lengths may be passed over.
@@ -124,10 +131,15 @@ class EventDrivenDynamics(MolecularDynamics):
         if int(loginterval) < 1:
             raise ValueError(f"loginterval must be a positive integer, got {loginterval!r}")
         self.kind = scene_kind(atoms)
-        # None: t_c follows the current mean free time (see _update_collision_time)
-        self.adaptive_collision_time = collision_time is None
-        if collision_time is None:
+        # "auto": off until a collapse; "adaptive": t_c follows the mean free time
+        if collision_time is None or isinstance(collision_time, str):
+            if collision_time not in (None, "adaptive"):
+                raise ValueError(f'collision_time must be a number, "adaptive" or None, '
+                                 f"got {collision_time!r}")
+            self.collision_model = "auto" if collision_time is None else "adaptive"
             collision_time = 0.0
+        else:
+            self.collision_model = "fixed"
         if not (collision_time >= 0 and math.isfinite(collision_time)):
             raise ValueError(f"collision_time must be non-negative and finite, "
                              f"got {collision_time!r}")
@@ -194,6 +206,8 @@ class EventDrivenDynamics(MolecularDynamics):
         a.info["time"] = self.engine.time
         a.info["collisions"] = self.engine.collisions
         a.info["restitution"] = self.restitution
+        if self.collision_model == "adaptive":
+            self.collision_time = float(eng.collision_time(self.engine.book.params))
         a.info["collision_time"] = self.collision_time
         a.info["initial_energy"] = self.initial_energy
         self._synced = self._fingerprint()
@@ -221,9 +235,13 @@ class EventDrivenDynamics(MolecularDynamics):
 
         Hard-core dynamics at constant ``e`` is scale-invariant (velocities times
         ``lambda``, times over ``lambda``); a fixed ``t_c`` would break that and, as the
-        gas cools, make collapsing pairs rattle ever longer at gaps of ``t_c``. Only
-        velocities enter, and free flight does not change them, so this runs between
-        event budgets without synchronising.
+        gas cools, make collapsing pairs rattle ever longer at gaps of ``t_c``. Here
+        ``t_c`` is set from the theory's mean free time of the current state, and between
+        these updates the engine scales it as ``E^(-1/2)`` with the kinetic energy it
+        tracks collision by collision, so ``t_c`` follows the cooling continuously
+        whatever the sampling (updating it only per event budget made the physics depend
+        on how often the user sampled). Only velocities enter, and free flight does not
+        change them, so this runs between event budgets without synchronising.
         """
         p = self.engine.particles
         arrays = dict(mass=p.mass, vel=p.vel)
@@ -234,10 +252,15 @@ class EventDrivenDynamics(MolecularDynamics):
             arrays.update(diameter=p.diameter)
         tau = _mean_free_time(self.kind, self.atoms.get_volume(), **arrays)
         self._mean_free_time = tau
-        if not self.adaptive_collision_time:
+        params = self.engine.book.params
+        energy = self._energy_of_engine()
+        params[eng.P_ENERGY] = energy
+        if self.collision_model != "adaptive":
+            params[eng.P_TC_ENERGY] = 0.0
             return
         self.collision_time = COLLISION_TIME_FRACTION * tau if math.isfinite(tau) else 0.0
-        self.engine.book.params[eng.P_COLLISION_TIME] = self.collision_time
+        params[eng.P_COLLISION_TIME] = self.collision_time
+        params[eng.P_TC_ENERGY] = energy
 
     def _advance(self, time=math.inf, collisions=None, bar=None):
         """Run the engine to ``time`` or a total of ``collisions``; sync ``atoms``."""
@@ -267,18 +290,29 @@ class EventDrivenDynamics(MolecularDynamics):
         return self.engine.clock + float(self.engine.book.now[0])
 
     def _check_runaway(self, collisions, elapsed):
-        """Stop a run whose collisions no longer advance time: inelastic collapse."""
+        """Catch a run whose collisions no longer advance time: inelastic collapse.
+
+        With the default TC setting the adaptive model is switched on (with a warning)
+        and the run goes on; otherwise the run stops with a ``RuntimeError``.
+        """
         tau = self._mean_free_time
         if collisions == 0 or not math.isfinite(tau):
             return
         per_particle = 2.0 * collisions / len(self.atoms)
-        if elapsed <= 0 or per_particle / (elapsed / tau) > RUNAWAY_RATE:
-            raise RuntimeError(
-                f"inelastic collapse: {collisions} collisions advanced the time by only "
-                f"{elapsed:.3g} ({elapsed / tau:.3g} mean free times) at t = "
-                f"{self._engine_now():.6g}; pairs are in sustained contact, which hard-core "
-                "dynamics cannot represent. Use a larger collision_time (TC model) or a "
-                "restitution away from 0.")
+        if not (elapsed <= 0 or per_particle / (elapsed / tau) > RUNAWAY_RATE):
+            return
+        what = (f"{collisions} collisions advanced the time by only {elapsed:.3g} "
+                f"({elapsed / tau:.3g} mean free times) at t = {self._engine_now():.6g}")
+        if self.collision_model == "auto":
+            self.collision_model = "adaptive"
+            warnings.warn(f"inelastic collapse: {what}; switching the TC model on "
+                          f"(collision_time='adaptive', t_c = {COLLISION_TIME_FRACTION:g} "
+                          "mean free times)", RuntimeWarning, stacklevel=4)
+            return
+        raise RuntimeError(
+            f"inelastic collapse: {what}; pairs are in sustained contact, which hard-core "
+            "dynamics cannot represent. Use a larger collision_time (TC model) or a "
+            "restitution away from 0.")
 
     # ------------------------------------------------------------------ ASE interface
 

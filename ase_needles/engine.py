@@ -28,7 +28,7 @@ from numba.extending import overload
 
 from . import needle_kernels as nk
 from . import sphere_kernels as sk
-from .vec import add, axpy, row, store, sub
+from .vec import add, axpy, dot, row, store, sub
 
 Needles = namedtuple(
     "Needles", ["pos", "vel", "tref", "axis", "angular_velocity", "length", "mass", "inertia"]
@@ -47,6 +47,7 @@ Book = namedtuple(
 NO_EVENT = 0
 COLLISION = 1
 CROSSING = 2
+RECHECK = 3  # a pair search stopped undecided (needle_kernels.MAX_SEARCH_STEPS): go on
 
 # counters
 C_COLLISIONS = 0
@@ -61,7 +62,12 @@ N_COUNTERS = 6
 P_RESTITUTION = 0
 P_COLLISION_TIME = 1
 P_GRAZE = 2
-N_PARAMS = 3
+# adaptive TC model: t_c = params[P_COLLISION_TIME] * sqrt(params[P_TC_ENERGY] / E), with E
+# the kinetic energy tracked through the energy lost in each collision (fixed t_c when
+# P_TC_ENERGY is 0)
+P_TC_ENERGY = 3
+P_ENERGY = 4
+N_PARAMS = 5
 
 # status codes of ``advance``
 REACHED_TIME = 0
@@ -83,7 +89,8 @@ def move_to(p, i, t):
 
 
 def pair_time(p, bk, i, j, shift, now, horizon):
-    """Contact time of ``i`` (at ``now``) with ``j``'s image ``+shift``, or ``inf``."""
+    """Contact time of ``i`` (at ``now``) with ``j``'s image ``+shift``, or ``inf``; and
+    whether the search stopped undecided at that time (then no contact before it)."""
 
 
 def collide(p, bk, i, j, restitution):
@@ -127,33 +134,38 @@ def _pair_time_needles(p, bk, i, j, shift, now, horizon):
     reach = 0.5 * (p.length[i] + p.length[j])
     t_in, t_out = nk.window(r, v, reach)
     if not (t_in < horizon - now and t_out > 0.0):
-        return np.inf  # the bounding spheres do not meet before the horizon
+        return np.inf, False  # the bounding spheres do not meet before the horizon
     wj = row(p.angular_velocity, j)
     uj = nk.rotate_axis(row(p.axis, j), wj, dtj)
     ui = row(p.axis, i)
     wi = row(p.angular_velocity, i)
     tau_start = 0.0
     if bk.last_partner[i] == j and bk.last_partner[j] == i and bk.tlast[i] == bk.tlast[j]:
-        # the pair's last collision was with each other: f left zero with slope f' and
-        # cannot return to zero within 2|f'|/F2; start half-way so round-off in the sign
-        # of f at the contact cannot make the search re-find the collision just processed
         tau_c = bk.tlast[i] - now
-        slope, f2max = nk.contact_slope_bound(
-            axpy(tau_c, v, r), v, nk.rotate_axis(ui, wi, tau_c), wi,
-            nk.rotate_axis(uj, wj, tau_c), wj, p.length[i], p.length[j])
-        if f2max == 0.0:
-            return np.inf  # no rotation: f is linear and moves away from zero for ever
-        tau_start = max(0.0, tau_c + slope / f2max)
+        r_c = axpy(tau_c, v, r)
+        if dot(r_c, r_c) < 4.0 * reach * reach:
+            # the pair's last collision was with each other, in this image (any other
+            # image was at least box - reach >= 2 reach away then): f left zero with
+            # slope f' and cannot return to zero within 2|f'|/F2; start half-way so
+            # round-off in the sign of f at the contact cannot make the search re-find
+            # the collision just processed
+            slope, f2max = nk.contact_slope_bound(
+                r_c, v, nk.rotate_axis(ui, wi, tau_c), wi,
+                nk.rotate_axis(uj, wj, tau_c), wj, p.length[i], p.length[j])
+            if f2max == 0.0:
+                return np.inf, False  # no rotation: f is linear, moves away for ever
+            tau_start = max(0.0, tau_c + slope / f2max)
     tau, status = nk.contact_time(r, v, ui, wi, uj, wj, p.length[i], p.length[j],
                                   tau_start, horizon - now, bk.params[P_GRAZE])
     bk.counters[C_SEARCH_FAIL] += status
-    return now + tau
+    # status 1: undecided up to tau; the caller predicts again from there
+    return now + tau, status == 1
 
 
 def _pair_time_spheres(p, bk, i, j, shift, now, horizon):
     r, v, _ = _relative(p, i, j, shift, now)
     tau = sk.contact_time(r, v, 0.5 * (p.diameter[i] + p.diameter[j]), 0.0, horizon - now)
-    return now + tau
+    return now + tau, False
 
 
 @overload(pair_time, jit_options={"cache": True}, inline="always")
@@ -177,7 +189,7 @@ def _collide_needles(p, bk, i, j, restitution):
     v1, v2 = row(p.vel, i), row(p.vel, j)
     u1, u2 = row(p.axis, i), row(p.axis, j)
     w1, w2 = row(p.angular_velocity, i), row(p.angular_velocity, j)
-    a, n, s1, s2, _, _ = nk.collision_impulse(
+    a, n, s1, s2, vn, eff = nk.collision_impulse(
         r12, v1, v2, u1, u2, w1, w2, p.mass[i], p.mass[j], p.inertia[i], p.inertia[j],
         restitution)
     v1, v2, w1, w2 = nk.after_impulse(a, n, s1, s2, v1, v2, u1, u2, w1, w2,
@@ -186,14 +198,16 @@ def _collide_needles(p, bk, i, j, restitution):
     store(p.vel, j, v2)
     store(p.angular_velocity, i, w1)
     store(p.angular_velocity, j, w2)
+    return 0.5 * (1.0 - restitution * restitution) * vn * vn / eff
 
 
 def _collide_spheres(p, bk, i, j, restitution):
     r12 = minimum_image(bk, sub(row(p.pos, i), row(p.pos, j)))
-    a, n, _, _ = sk.collision_impulse(r12, row(p.vel, i), row(p.vel, j), p.mass[i],
-                                      p.mass[j], restitution)
+    a, n, vn, eff = sk.collision_impulse(r12, row(p.vel, i), row(p.vel, j), p.mass[i],
+                                         p.mass[j], restitution)
     store(p.vel, i, axpy(a / p.mass[i], n, row(p.vel, i)))
     store(p.vel, j, axpy(-a / p.mass[j], n, row(p.vel, j)))
+    return 0.5 * (1.0 - restitution * restitution) * vn * vn / eff
 
 
 @overload(collide, jit_options={"cache": True}, inline="always")
@@ -308,6 +322,7 @@ def _predict(p, bk, i, now, update_tree):
     t_cross, direction = _crossing(p, bk, i, now)
     best = t_cross
     partner = -1
+    kind = CROSSING if direction >= 0 else NO_EVENT
     cx, cy, cz = _cell_coords(bk, bk.cell[i])
     nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
     for dz in range(-1, 2):
@@ -320,20 +335,20 @@ def _predict(p, bk, i, now, update_tree):
                 j = bk.head[_cell_flat(bk, x, y, z)]
                 while j >= 0:
                     if j != i:
-                        t = pair_time(p, bk, i, j, shift, now, best)
+                        t, undecided = pair_time(p, bk, i, j, shift, now, best)
                         if t < best:
                             best = t
-                            partner = j
+                            partner = -1 if undecided else j
+                            kind = RECHECK if undecided else COLLISION
                     j = bk.nxt[j]
     bk.cross_time[i] = t_cross
     bk.cross_dir[i] = direction
     bk.ev_time[i] = best
+    bk.ev_kind[i] = kind
     if partner >= 0:
-        bk.ev_kind[i] = COLLISION
         bk.ev_partner[i] = partner
         bk.ev_pcount[i] = bk.coll_count[partner]
     else:
-        bk.ev_kind[i] = CROSSING if direction >= 0 else NO_EVENT
         bk.ev_partner[i] = -1
     if update_tree:
         _tree_update(bk, i)
@@ -398,6 +413,17 @@ def synchronise(p, bk, t):
 
 
 @njit(cache=True)
+def collision_time(params):
+    """The TC model's ``t_c`` now: fixed, or scaled with the mean free time as
+    ``E^(-1/2)`` from the kinetic energy at which it was set."""
+    t_c = params[P_COLLISION_TIME]
+    e_ref, e_now = params[P_TC_ENERGY], params[P_ENERGY]
+    if e_ref > 0.0 and e_now > 0.0:
+        return t_c * math.sqrt(e_ref / e_now)
+    return t_c
+
+
+@njit(cache=True)
 def advance(p, bk, t_stop, collision_stop, max_events):
     """Process events up to time ``t_stop`` or collision count ``collision_stop``.
 
@@ -407,7 +433,6 @@ def advance(p, bk, t_stop, collision_stop, max_events):
     ``NO_MORE_EVENTS`` (nothing will ever happen and ``t_stop`` is infinite).
     """
     restitution = bk.params[P_RESTITUTION]
-    t_c = bk.params[P_COLLISION_TIME]
     ctr = bk.counters
     for _ in range(max_events):
         i = bk.tree[1]
@@ -434,10 +459,11 @@ def advance(p, bk, t_stop, collision_stop, max_events):
             move_to(p, i, t)
             move_to(p, j, t)
             e = restitution
+            t_c = collision_time(bk.params)
             if t - bk.tlast[i] < t_c or t - bk.tlast[j] < t_c:
                 e = 1.0  # TC model: a collision this soon after the last one is elastic
                 ctr[C_TC_ELASTIC] += 1
-            collide(p, bk, i, j, e)
+            bk.params[P_ENERGY] -= collide(p, bk, i, j, e)
             bk.coll_count[i] += 1
             bk.coll_count[j] += 1
             bk.tlast[i] = t
@@ -450,6 +476,8 @@ def advance(p, bk, t_stop, collision_stop, max_events):
             if ctr[C_COLLISIONS] >= collision_stop:
                 synchronise(p, bk, t)
                 return REACHED_COLLISIONS
+        elif kind == RECHECK:
+            _predict(p, bk, i, t, True)  # resume the undecided search from here
         else:
             bk.ev_time[i] = np.inf
             _tree_update(bk, i)
@@ -518,7 +546,8 @@ class EventEngine:
             last_partner=np.full(n, -1, np.int64),
             tree=np.zeros(2 * leaves, np.int64),
             counters=np.zeros(N_COUNTERS, np.int64),
-            params=np.array([restitution, collision_time, graze], dtype=np.float64),
+            params=np.array([restitution, collision_time, graze, 0.0, 0.0],
+                            dtype=np.float64),
             now=np.zeros(2),
         )
         self.book.counters[C_COLLISIONS] = collisions

@@ -199,6 +199,72 @@ def test_interrupt_leaves_atoms_consistent(needles, monkeypatch):
     assert dyn.get_time() == pytest.approx(t_stop + 10.0)
 
 
+@pytest.mark.parametrize("make", [lambda: needle_gas(300, 0.5, seed=5),
+                                  lambda: sphere_gas(400, 0.1, seed=5)])
+def test_engine_tracks_the_kinetic_energy_it_dissipates(make):
+    """The adaptive TC model scales t_c with the kinetic energy the engine keeps by
+    subtracting each collision's loss ``(1 - e^2)(V.n)^2 / (2 m_eff)``, TC-elastic ones
+    included. Within one event budget that running total must equal the energy summed
+    from the velocities afterwards, to round-off."""
+    from ase_needles import engine as eng
+
+    atoms = make()
+    dyn = EventDrivenDynamics(atoms, 1.0, restitution=0.7, collision_time="adaptive")
+    params = dyn.engine.book.params
+    start = dyn._energy_of_engine()
+    assert params[eng.P_ENERGY] == params[eng.P_TC_ENERGY] == start
+    dyn.engine.advance(collisions=3000, max_events=10**8)  # one budget, no re-basing
+    tracked, exact = params[eng.P_ENERGY], dyn._energy_of_engine()
+    assert exact < 0.5 * start  # it did cool
+    assert dyn.statistics()["tc_elastic"] > 0 or dyn.kind == "spheres"
+    assert abs(tracked - exact) <= 1e-12 * start
+    # t_c now follows E^(-1/2): the value at the start times sqrt(start / exact)
+    assert eng.collision_time(params) == pytest.approx(
+        params[eng.P_COLLISION_TIME] * math.sqrt(start / tracked), rel=1e-15)
+
+
+def test_adaptive_collision_time_follows_the_cooling_whatever_the_sampling():
+    """The same run sampled once or twenty times ends with t_c at 1e-3 of the mean free
+    time of its final state (within the 10% by which the mean free time depends on
+    T_rot/T_tr beyond the E^(-1/2) scaling), not at the value of its first sample."""
+    from ase_needles.dynamics import COLLISION_TIME_FRACTION, mean_free_time
+
+    ends = []
+    for samples in (1, 20):
+        atoms = needle_gas(300, 0.5, seed=5, rot_temperature=0.0)
+        dyn = EventDrivenDynamics(atoms, 1.0, restitution=0.8, collision_time="adaptive")
+        t_c0 = dyn.collision_time
+        for t in np.linspace(0, 300.0, samples + 1)[1:]:
+            dyn.run_until(t)
+        tau = mean_free_time(atoms)
+        assert dyn.collision_time == pytest.approx(COLLISION_TIME_FRACTION * tau, rel=0.1)
+        assert dyn.collision_time > 5 * t_c0  # the gas cooled more than 25-fold
+        ends.append(dyn.collision_time)
+    assert ends[0] == pytest.approx(ends[1], rel=0.1)
+
+
+def test_default_switches_the_tc_model_on_at_a_collapse(monkeypatch):
+    """By default the TC model is off (exact dynamics); a collapse switches it on with a
+    warning. At e = 0 pairs keep V.n = 0 after contact, which elastic collisions cannot
+    undo, so the run then stops with the collapse error."""
+    import ase_needles.dynamics
+
+    monkeypatch.setattr(ase_needles.dynamics, "EVENT_BUDGET", 50_000)
+    atoms = needle_gas(60, 60 / 27.0, seed=3)
+    dyn = EventDrivenDynamics(atoms, 50.0, restitution=0.0)
+    assert (dyn.collision_model, dyn.collision_time) == ("auto", 0.0)
+    with pytest.warns(RuntimeWarning, match="switching the TC model on"):
+        with pytest.raises(RuntimeError, match="inelastic collapse"):
+            dyn.run(1)
+    assert dyn.collision_model == "adaptive" and dyn.collision_time > 0
+
+
+@pytest.mark.parametrize("bad", ["auto", "on", -1.0, math.inf, math.nan])
+def test_collision_time_rejects_bad_values(needles, bad):
+    with pytest.raises(ValueError, match="collision_time"):
+        EventDrivenDynamics(needles, 1.0, restitution=0.8, collision_time=bad)
+
+
 def test_collapse_stops_with_a_clear_error(monkeypatch):
     """e = 0 without the TC model: colliding pairs stay in contact and re-collide at ever
     shorter intervals; the run must stop and say why instead of running forever."""

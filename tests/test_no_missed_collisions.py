@@ -198,14 +198,15 @@ N_DENSE = 16
 @pytest.fixture(scope="module", params=[1.0, 0.8], ids=lambda e: f"e{e}")
 def dense_run(request):
     """16 needles at n L^3 = 0.59, sampled every 1e-3 for 16 time units (~100
-    collisions), with the default TC time (the engine is driven directly, so t_c keeps
-    its initial value, 1e-3 of the initial mean free time); and the same gas in free
-    flight."""
+    collisions), with the adaptive TC model on (t_c = 1e-3 of the mean free time; the
+    engine, driven directly, scales it with the energy it tracks), so that its elastic
+    collisions are checked too; and the same gas in free flight."""
     atoms = ase_needles.needle_gas(N_DENSE, N_DENSE / BOX**3, rot_temperature=1.0,
                                    seed=11)
     ghost = sample_free_flight(atoms, DT, SAMPLES)
-    dyn = ase_needles.EventDrivenDynamics(atoms, DT, restitution=request.param)
-    assert dyn.collision_time > 0  # the default TC model is on
+    dyn = ase_needles.EventDrivenDynamics(atoms, DT, restitution=request.param,
+                                          collision_time="adaptive")
+    assert dyn.collision_time > 0
     samples = sample_engine(dyn.engine, DT, SAMPLES)
     return samples, ghost, dyn.engine
 
