@@ -28,7 +28,7 @@ from numba.extending import overload
 
 from . import needle_kernels as nk
 from . import sphere_kernels as sk
-from .vec import add, axpy, dot, row, store, sub
+from .vec import JIT, add, axpy, dot, row, store, sub
 
 Needles = namedtuple(
     "Needles", ["pos", "vel", "tref", "axis", "angular_velocity", "length", "mass", "inertia"]
@@ -112,7 +112,7 @@ def _move_sphere(p, i, t):
         p.tref[i] = t
 
 
-@overload(move_to, jit_options={"cache": True}, inline="always")
+@overload(move_to, jit_options=JIT, inline="always")
 def _ov_move_to(p, i, t):
     if _is(p, Needles):
         return _move_needle
@@ -120,7 +120,7 @@ def _ov_move_to(p, i, t):
         return _move_sphere
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _relative(p, i, j, shift, now):
     """Position of ``i`` relative to ``j``'s image, and relative velocity, at ``now``."""
     dtj = now - p.tref[j]
@@ -168,7 +168,7 @@ def _pair_time_spheres(p, bk, i, j, shift, now, horizon):
     return now + tau, False
 
 
-@overload(pair_time, jit_options={"cache": True}, inline="always")
+@overload(pair_time, jit_options=JIT, inline="always")
 def _ov_pair_time(p, bk, i, j, shift, now, horizon):
     if _is(p, Needles):
         return _pair_time_needles
@@ -176,7 +176,7 @@ def _ov_pair_time(p, bk, i, j, shift, now, horizon):
         return _pair_time_spheres
 
 
-@njit(cache=True)
+@njit(**JIT)
 def minimum_image(bk, x):
     """Displacement ``x`` under the minimum-image convention of the orthorhombic box."""
     b = bk.box
@@ -210,7 +210,7 @@ def _collide_spheres(p, bk, i, j, restitution):
     return 0.5 * (1.0 - restitution * restitution) * vn * vn / eff
 
 
-@overload(collide, jit_options={"cache": True}, inline="always")
+@overload(collide, jit_options=JIT, inline="always")
 def _ov_collide(p, bk, i, j, restitution):
     if _is(p, Needles):
         return _collide_needles
@@ -222,19 +222,19 @@ def _ov_collide(p, bk, i, j, restitution):
 # cells, tournament tree, prediction: the same for every kind of particle
 
 
-@njit(cache=True, inline="always")
+@njit(**JIT, inline="always")
 def _cell_coords(bk, c):
     nx = bk.ncell[0]
     ny = bk.ncell[1]
     return c % nx, (c // nx) % ny, c // (nx * ny)
 
 
-@njit(cache=True, inline="always")
+@njit(**JIT, inline="always")
 def _cell_flat(bk, cx, cy, cz):
     return cx + bk.ncell[0] * (cy + bk.ncell[1] * cz)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _cell_insert(bk, i, c):
     bk.cell[i] = c
     h = bk.head[c]
@@ -245,7 +245,7 @@ def _cell_insert(bk, i, c):
     bk.head[c] = i
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _cell_remove(bk, i):
     c = bk.cell[i]
     a = bk.prv[i]
@@ -258,7 +258,7 @@ def _cell_remove(bk, i):
         bk.prv[b] = a
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _crossing(p, bk, i, now):
     """Time and direction (``2*dim + (0 up | 1 down)``) of ``i`` leaving its cell."""
     cc = _cell_coords(bk, bk.cell[i])
@@ -280,7 +280,7 @@ def _crossing(p, bk, i, now):
     return now + max(best, 0.0), direction
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _tree_update(bk, i):
     leaves = bk.tree.shape[0] // 2
     node = (leaves + i) // 2
@@ -292,7 +292,7 @@ def _tree_update(bk, i):
         node //= 2
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _tree_build(bk):
     leaves = bk.tree.shape[0] // 2
     t = bk.ev_time
@@ -304,7 +304,7 @@ def _tree_build(bk):
         bk.tree[node] = a if t[a] <= t[b] else b
 
 
-@njit(cache=True, inline="always")
+@njit(**JIT, inline="always")
 def _neighbour(c, d, n, length):
     """Cell index ``c + d`` wrapped into ``[0, n)`` and the image shift it implies."""
     x = c + d
@@ -315,7 +315,7 @@ def _neighbour(c, d, n, length):
     return x, 0.0
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _predict(p, bk, i, now, update_tree):
     """Full prediction for ``i`` at ``now``: its cell crossing and earliest collision."""
     move_to(p, i, now)
@@ -354,7 +354,7 @@ def _predict(p, bk, i, now, update_tree):
         _tree_update(bk, i)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _cross_cell(p, bk, i, now):
     move_to(p, i, now)
     d = bk.cross_dir[i]
@@ -378,7 +378,7 @@ def _cross_cell(p, bk, i, now):
     _cell_insert(bk, i, _cell_flat(bk, cx, cy, cz))
 
 
-@njit(cache=True)
+@njit(**JIT)
 def initialise(p, bk):
     """Place every particle in its cell, predict every event and build the tree.
 
@@ -387,17 +387,16 @@ def initialise(p, bk):
     n = p.pos.shape[0]
     bk.head[:] = -1
     for i in range(n):
-        c = np.empty(3, np.int64)
-        for k in range(3):
-            c[k] = min(max(int(math.floor(p.pos[i, k] / bk.cell_size[k])), 0),
-                       bk.ncell[k] - 1)
-        _cell_insert(bk, i, _cell_flat(bk, c[0], c[1], c[2]))
+        cx = min(max(int(math.floor(p.pos[i, 0] / bk.cell_size[0])), 0), bk.ncell[0] - 1)
+        cy = min(max(int(math.floor(p.pos[i, 1] / bk.cell_size[1])), 0), bk.ncell[1] - 1)
+        cz = min(max(int(math.floor(p.pos[i, 2] / bk.cell_size[2])), 0), bk.ncell[2] - 1)
+        _cell_insert(bk, i, _cell_flat(bk, cx, cy, cz))
     for i in range(n):
         _predict(p, bk, i, 0.0, False)
     _tree_build(bk)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def synchronise(p, bk, t):
     """Move every particle to ``t`` and make ``t`` the new zero of the clock."""
     n = p.pos.shape[0]
@@ -412,7 +411,7 @@ def synchronise(p, bk, t):
     bk.now[1] = t
 
 
-@njit(cache=True)
+@njit(**JIT)
 def collision_time(params):
     """The TC model's ``t_c`` now: fixed, or scaled with the mean free time as
     ``E^(-1/2)`` from the kinetic energy at which it was set."""
@@ -423,7 +422,7 @@ def collision_time(params):
     return t_c
 
 
-@njit(cache=True)
+@njit(**JIT)
 def advance(p, bk, t_stop, collision_stop, max_events):
     """Process events up to time ``t_stop`` or collision count ``collision_stop``.
 

@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .vec import axpy, cross, dot, norm, scale, sub
+from .vec import JIT, axpy, cross, dot, norm, scale, sub
 
 #: Give up a single pair search after this many steps (counted as a search failure).
 MAX_SEARCH_STEPS = 100_000
@@ -33,7 +33,7 @@ CA_STEPS = 16
 CA_SWITCH = 0.05
 
 
-@njit(cache=True)
+@njit(**JIT)
 def rotation_frame(u, w):
     """``(p, |w|)`` with ``p = w/|w| x u``, so that ``u(t) = u cos(|w| t) + p sin(|w| t)``."""
     wn = norm(w)
@@ -42,7 +42,7 @@ def rotation_frame(u, w):
     return scale(1.0 / wn, cross(w, u)), wn
 
 
-@njit(cache=True)
+@njit(**JIT)
 def rotate_axis(u, w, dt):
     """Axis after free rotation for a time ``dt``, renormalised against drift."""
     p, wn = rotation_frame(u, w)
@@ -54,7 +54,7 @@ def rotate_axis(u, w, dt):
     return scale(1.0 / norm(x), x)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def closest_points(r12, u1, u2):
     """Parameters ``s1, s2`` of the closest points of the lines through two rods.
 
@@ -69,7 +69,7 @@ def closest_points(r12, u1, u2):
     return (c * b - a) / denom, (b - c * a) / denom
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _axes_at(tau, u1, p1, w1, u2, p2, w2):
     c1 = math.cos(w1 * tau)
     s1 = math.sin(w1 * tau)
@@ -82,7 +82,7 @@ def _axes_at(tau, u1, p1, w1, u2, p2, w2):
     return a, b, da, db
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _contact_function(tau, r, v, u1, p1, w1, u2, p2, w2):
     """``f`` and ``f'`` at time ``tau`` after the reference state of the pair."""
     a, b, da, db = _axes_at(tau, u1, p1, w1, u2, p2, w2)
@@ -93,7 +93,7 @@ def _contact_function(tau, r, v, u1, p1, w1, u2, p2, w2):
     return f, fp
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _valid_contact(tau, r, v, u1, p1, w1, u2, p2, w2, length1, length2):
     """Whether the lines meet inside both rods at ``tau``."""
     a, b, _, _ = _axes_at(tau, u1, p1, w1, u2, p2, w2)
@@ -101,7 +101,7 @@ def _valid_contact(tau, r, v, u1, p1, w1, u2, p2, w2, length1, length2):
     return abs(s1) <= 0.5 * length1 and abs(s2) <= 0.5 * length2
 
 
-@njit(cache=True)
+@njit(**JIT)
 def segment_distance(r12, u1, u2, half1, half2):
     """Distance between two rods (centres ``r12`` apart, unit axes, half-lengths).
 
@@ -122,12 +122,12 @@ def segment_distance(r12, u1, u2, half1, half2):
     return norm(sub(axpy(s, u1, r12), scale(t, u2)))
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _sign(x):
     return 1.0 if x >= 0.0 else -1.0
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _refine(lo, hi, x, side, r, v, u1, p1, w1, u2, p2, w2):
     """Root of ``f`` in ``[lo, hi]`` (``side*f(lo) >= 0 >= side*f(hi)``), starting at ``x``.
 
@@ -157,7 +157,7 @@ def _refine(lo, hi, x, side, r, v, u1, p1, w1, u2, p2, w2):
     return lo
 
 
-@njit(cache=True)
+@njit(**JIT)
 def window(r, v, reach):
     """Interval ``(tau_in, tau_out)`` where ``|r + v tau| <= reach``; empty as ``(inf, inf)``."""
     vv = dot(v, v)
@@ -181,7 +181,7 @@ def window(r, v, reach):
     return t_in, t_out
 
 
-@njit(cache=True)
+@njit(**JIT)
 def contact_time(r, v, u1, om1, u2, om2, length1, length2, tau_start, tau_end, graze):
     """Earliest contact of two free-flying needles in ``[tau_start, tau_end)``.
 
@@ -300,7 +300,7 @@ def contact_time(r, v, u1, om1, u2, om2, length1, length2, tau_start, tau_end, g
     return np.inf, 1
 
 
-@njit(cache=True)
+@njit(**JIT)
 def contact_slope_bound(r, v, u1, om1, u2, om2, length1, length2):
     """``(|f'|, F2)`` at ``tau = 0``: after a collision the next root is ``2|f'|/F2`` away."""
     p1, w1 = rotation_frame(u1, om1)
@@ -311,7 +311,7 @@ def contact_slope_bound(r, v, u1, om1, u2, om2, length1, length2):
     return abs(fp), 2.0 * norm(v) * wsum + reach * wsum * wsum
 
 
-@njit(cache=True)
+@njit(**JIT)
 def collision_impulse(r12, v1, v2, u1, u2, om1, om2, mass1, mass2, inertia1, inertia2,
                       restitution):
     """Smooth-needle collision at contact (physics.md section 1).
@@ -332,7 +332,7 @@ def collision_impulse(r12, v1, v2, u1, u2, om1, om2, mass1, mass2, inertia1, ine
     return a, n, s1, s2, vn, eff
 
 
-@njit(cache=True)
+@njit(**JIT)
 def after_impulse(a, n, s1, s2, v1, v2, u1, u2, om1, om2, mass1, mass2, inertia1, inertia2):
     """Velocities and angular velocities ``(v1', v2', w1', w2')`` after the impulse."""
     j = scale(a, n)

@@ -5,10 +5,10 @@ import math
 import numpy as np
 from numba import njit
 
-from .vec import dot, norm, scale, sub
+from .vec import JIT, dot, norm, scale, sub
 
 
-@njit(cache=True)
+@njit(**JIT)
 def contact_time(r, v, diameter, tau_start, tau_end):
     """Earliest contact of two spheres in ``[tau_start, tau_end)``, ``inf`` if none.
 
@@ -31,7 +31,7 @@ def contact_time(r, v, diameter, tau_start, tau_end):
     return tau
 
 
-@njit(cache=True)
+@njit(**JIT)
 def collision_impulse(r12, v1, v2, mass1, mass2, restitution):
     """Impulse ``a`` along the unit line of centres ``n`` (on sphere 1), ``n``, the normal
     relative velocity ``V . n`` and the effective inverse mass ``1/m1 + 1/m2``."""

@@ -4,50 +4,63 @@ import math
 
 from numba import njit
 
+#: Options of every compiled function of the engine and its kernels.
+#:
+#: ``_nrt=False`` compiles without numba's reference-counting runtime. With it, numba
+#: increfs and decrefs (atomically) every array reachable from a call's arguments, all
+#: arrays of a named tuple included, on every call of a compiled helper and on every
+#: attribute access of a tuple of arrays inside a loop; LLVM's code sinking defeats its
+#: pruning pass. Measured on the needle engine: 65% of the run time in ``NRT_incref`` and
+#: ``NRT_decref``, and 3.7x (needles) and 2.8x (spheres) more collisions per second
+#: without them. The engine allocates nothing in compiled code, so it needs no runtime;
+#: numba compiles its own hot helpers (``unicode``, ``mergesort``) the same way. A
+#: function compiled this way must not create arrays.
+JIT = {"cache": True, "_nrt": False}
 
-@njit(cache=True)
+
+@njit(**JIT)
 def row(a, i):
     return (a[i, 0], a[i, 1], a[i, 2])
 
 
-@njit(cache=True)
+@njit(**JIT)
 def store(a, i, x):
     a[i, 0] = x[0]
     a[i, 1] = x[1]
     a[i, 2] = x[2]
 
 
-@njit(cache=True)
+@njit(**JIT)
 def add(a, b):
     return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
 
 
-@njit(cache=True)
+@njit(**JIT)
 def sub(a, b):
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
 
 
-@njit(cache=True)
+@njit(**JIT)
 def scale(c, a):
     return (c * a[0], c * a[1], c * a[2])
 
 
-@njit(cache=True)
+@njit(**JIT)
 def axpy(c, a, b):
     """``c a + b``."""
     return (c * a[0] + b[0], c * a[1] + b[1], c * a[2] + b[2])
 
 
-@njit(cache=True)
+@njit(**JIT)
 def dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@njit(cache=True)
+@njit(**JIT)
 def cross(a, b):
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-@njit(cache=True)
+@njit(**JIT)
 def norm(a):
     return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
