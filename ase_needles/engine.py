@@ -38,15 +38,15 @@ Book = namedtuple(
     "Book",
     [
         "box", "ncell", "cell_size", "cell", "head", "nxt", "prv",
-        "ev_time", "ev_kind", "ev_partner", "ev_pcount", "cross_time", "cross_dir",
-        "coll_count", "tlast", "last_partner", "tree", "counters", "params", "now",
+        "coll_time", "coll_kind", "coll_partner", "coll_pcount", "cross_time", "cross_dir",
+        "coll_count", "tlast", "last_partner", "tree", "tree_time", "counters", "params",
+        "now",
     ],
 )
 
-# event kinds
+# kinds of a particle's collision slot (its cell crossing is kept apart)
 NO_EVENT = 0
 COLLISION = 1
-CROSSING = 2
 RECHECK = 3  # a pair search stopped undecided (needle_kernels.MAX_SEARCH_STEPS): go on
 
 # counters
@@ -56,7 +56,9 @@ C_CROSSINGS = 2
 C_INVALID = 3
 C_TC_ELASTIC = 4
 C_SEARCH_FAIL = 5
-N_COUNTERS = 6
+C_PAIRS = 6  # pair predictions (candidates met in the cells)
+C_SEARCHES = 7  # pair predictions that passed the bounding-sphere window into a search
+N_COUNTERS = 8
 
 # params
 P_RESTITUTION = 0
@@ -130,15 +132,22 @@ def _relative(p, i, j, shift, now):
 
 
 def _pair_time_needles(p, bk, i, j, shift, now, horizon):
+    bk.counters[C_PAIRS] += 1
     r, v, dtj = _relative(p, i, j, shift, now)
     reach = 0.5 * (p.length[i] + p.length[j])
     t_in, t_out = nk.window(r, v, reach)
     if not (t_in < horizon - now and t_out > 0.0):
         return np.inf, False  # the bounding spheres do not meet before the horizon
     wj = row(p.angular_velocity, j)
-    uj = nk.rotate_axis(row(p.axis, j), wj, dtj)
     ui = row(p.axis, i)
     wi = row(p.angular_velocity, i)
+    # the planes of rotation, before any trigonometry (j's axis is only used if j does
+    # not rotate, and then it is the same at every time)
+    t_a, t_b = nk.plane_window(r, v, ui, wi, row(p.axis, j), wj, p.length[i], p.length[j])
+    if not (max(t_in, t_a) < min(t_out, t_b, horizon - now) and t_b > 0.0):
+        return np.inf, False
+    bk.counters[C_SEARCHES] += 1
+    uj = nk.rotate_axis(row(p.axis, j), wj, dtj)
     tau_start = 0.0
     if bk.last_partner[i] == j and bk.last_partner[j] == i and bk.tlast[i] == bk.tlast[j]:
         tau_c = bk.tlast[i] - now
@@ -163,6 +172,7 @@ def _pair_time_needles(p, bk, i, j, shift, now, horizon):
 
 
 def _pair_time_spheres(p, bk, i, j, shift, now, horizon):
+    bk.counters[C_PAIRS] += 1
     r, v, _ = _relative(p, i, j, shift, now)
     tau = sk.contact_time(r, v, 0.5 * (p.diameter[i] + p.diameter[j]), 0.0, horizon - now)
     return now + tau, False
@@ -282,26 +292,51 @@ def _crossing(p, bk, i, now):
 
 @njit(**JIT)
 def _tree_update(bk, i):
-    leaves = bk.tree.shape[0] // 2
-    node = (leaves + i) // 2
-    t = bk.ev_time
+    """Particle ``i``'s event time changed: replay its path to the root.
+
+    Every node keeps the winner's time next to its index, so the replay reads the two
+    children of each node (adjacent in memory) instead of two particles' times at random
+    places; it stops where the winner and its time are unchanged.
+    """
+    t = min(bk.coll_time[i], bk.cross_time[i])
+    tt = bk.tree_time
+    tree = bk.tree
+    node = tree.shape[0] // 2 + i
+    tt[node] = t
+    node //= 2
     while node >= 1:
-        a = bk.tree[2 * node]
-        b = bk.tree[2 * node + 1]
-        bk.tree[node] = a if t[a] <= t[b] else b
+        a = 2 * node
+        ta = tt[a]
+        tb = tt[a + 1]
+        if ta <= tb:
+            w = tree[a]
+        else:
+            w = tree[a + 1]
+            ta = tb
+        if tree[node] == w and tt[node] == ta:
+            break
+        tree[node] = w
+        tt[node] = ta
         node //= 2
 
 
 @njit(**JIT)
 def _tree_build(bk):
-    leaves = bk.tree.shape[0] // 2
-    t = bk.ev_time
+    tree = bk.tree
+    tt = bk.tree_time
+    leaves = tree.shape[0] // 2
+    n = bk.cell.shape[0]
     for k in range(leaves):
-        bk.tree[leaves + k] = k
+        tree[leaves + k] = k
+        tt[leaves + k] = min(bk.coll_time[k], bk.cross_time[k]) if k < n else np.inf
     for node in range(leaves - 1, 0, -1):
-        a = bk.tree[2 * node]
-        b = bk.tree[2 * node + 1]
-        bk.tree[node] = a if t[a] <= t[b] else b
+        a = 2 * node
+        if tt[a] <= tt[a + 1]:
+            tree[node] = tree[a]
+            tt[node] = tt[a]
+        else:
+            tree[node] = tree[a + 1]
+            tt[node] = tt[a + 1]
 
 
 @njit(**JIT, inline="always")
@@ -315,14 +350,48 @@ def _neighbour(c, d, n, length):
     return x, 0.0
 
 
+@njit(**JIT, inline="always")
+def _scan_cell(p, bk, i, c, shift, now, best, partner, kind):
+    """Earliest contact before ``best`` of ``i`` with the particles of cell ``c`` (image
+    ``+shift``); returns the updated ``(best, partner, kind)``."""
+    j = bk.head[c]
+    while j >= 0:
+        if j != i:
+            t, undecided = pair_time(p, bk, i, j, shift, now, best)
+            if t < best:
+                best = t
+                if undecided:
+                    partner = -1
+                    kind = RECHECK
+                else:
+                    partner = j
+                    kind = COLLISION
+        j = bk.nxt[j]
+    return best, partner, kind
+
+
+@njit(**JIT)
+def _set_collision(bk, i, t, partner, kind):
+    bk.coll_time[i] = t
+    bk.coll_kind[i] = kind
+    bk.coll_partner[i] = partner
+    if partner >= 0:
+        bk.coll_pcount[i] = bk.coll_count[partner]
+
+
 @njit(**JIT)
 def _predict(p, bk, i, now, update_tree):
-    """Full prediction for ``i`` at ``now``: its cell crossing and earliest collision."""
+    """Full prediction for ``i`` at ``now``: its earliest collision with any particle in
+    the 27 cells around it, and its cell crossing.
+
+    The collision search is not cut at the crossing: a crossing does not change the
+    motion, so what is found here stays valid across it (``_cross`` only adds the cells
+    that the crossing brings into reach).
+    """
     move_to(p, i, now)
-    t_cross, direction = _crossing(p, bk, i, now)
-    best = t_cross
+    best = np.inf
     partner = -1
-    kind = CROSSING if direction >= 0 else NO_EVENT
+    kind = NO_EVENT
     cx, cy, cz = _cell_coords(bk, bk.cell[i])
     nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
     for dz in range(-1, 2):
@@ -331,31 +400,27 @@ def _predict(p, bk, i, now, update_tree):
             y, sy = _neighbour(cy, dy, ny, bk.box[1])
             for dx in range(-1, 2):
                 x, sx = _neighbour(cx, dx, nx, bk.box[0])
-                shift = (sx, sy, sz)
-                j = bk.head[_cell_flat(bk, x, y, z)]
-                while j >= 0:
-                    if j != i:
-                        t, undecided = pair_time(p, bk, i, j, shift, now, best)
-                        if t < best:
-                            best = t
-                            partner = -1 if undecided else j
-                            kind = RECHECK if undecided else COLLISION
-                    j = bk.nxt[j]
-    bk.cross_time[i] = t_cross
-    bk.cross_dir[i] = direction
-    bk.ev_time[i] = best
-    bk.ev_kind[i] = kind
-    if partner >= 0:
-        bk.ev_partner[i] = partner
-        bk.ev_pcount[i] = bk.coll_count[partner]
-    else:
-        bk.ev_partner[i] = -1
+                best, partner, kind = _scan_cell(p, bk, i, _cell_flat(bk, x, y, z),
+                                                 (sx, sy, sz), now, best, partner, kind)
+    _set_collision(bk, i, best, partner, kind)
+    bk.cross_time[i], bk.cross_dir[i] = _crossing(p, bk, i, now)
     if update_tree:
         _tree_update(bk, i)
 
 
 @njit(**JIT)
-def _cross_cell(p, bk, i, now):
+def _cross(p, bk, i, now):
+    """Move ``i`` into the next cell and search only the layer of cells that the move
+    brings into reach.
+
+    Invariant: a particle's stored collision is the earliest with every particle in its
+    27 cells, over the whole future of free flight (up to that collision). A crossing
+    changes no motion, so the predictions with the cells that stay in reach stand; the
+    new layer of 9 cells is searched up to the stored collision, which is the horizon of
+    this particle's predictions anyway (at that time it predicts again in full). A stale
+    stored collision (the partner changed course) makes the horizon wrong: then predict
+    in full now.
+    """
     move_to(p, i, now)
     d = bk.cross_dir[i]
     k = d // 2
@@ -376,6 +441,32 @@ def _cross_cell(p, bk, i, now):
         cz = c
     _cell_remove(bk, i)
     _cell_insert(bk, i, _cell_flat(bk, cx, cy, cz))
+    partner = bk.coll_partner[i]
+    kind = bk.coll_kind[i]
+    if kind == COLLISION and bk.coll_count[partner] != bk.coll_pcount[i]:
+        bk.counters[C_INVALID] += 1
+        _predict(p, bk, i, now, True)
+        return
+    best = bk.coll_time[i]
+    nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
+    # the new layer: offset ``step`` along ``k``, all 9 combinations across it
+    for a in range(-1, 2):
+        for b in range(-1, 2):
+            if k == 0:
+                dx, dy, dz = step, a, b
+            elif k == 1:
+                dx, dy, dz = a, step, b
+            else:
+                dx, dy, dz = a, b, step
+            x, sx = _neighbour(cx, dx, nx, bk.box[0])
+            y, sy = _neighbour(cy, dy, ny, bk.box[1])
+            z, sz = _neighbour(cz, dz, nz, bk.box[2])
+            best, partner, kind = _scan_cell(p, bk, i, _cell_flat(bk, x, y, z),
+                                             (sx, sy, sz), now, best, partner, kind)
+    if best < bk.coll_time[i]:
+        _set_collision(bk, i, best, partner, kind)
+    bk.cross_time[i], bk.cross_dir[i] = _crossing(p, bk, i, now)
+    _tree_update(bk, i)
 
 
 @njit(**JIT)
@@ -404,9 +495,12 @@ def synchronise(p, bk, t):
         move_to(p, i, t)
         p.tref[i] = 0.0
     for i in range(n):
-        bk.ev_time[i] -= t
+        bk.coll_time[i] -= t
         bk.cross_time[i] -= t
         bk.tlast[i] -= t
+    tt = bk.tree_time
+    for k in range(1, tt.shape[0]):
+        tt[k] -= t
     bk.now[0] -= t
     bk.now[1] = t
 
@@ -435,7 +529,7 @@ def advance(p, bk, t_stop, collision_stop, max_events):
     ctr = bk.counters
     for _ in range(max_events):
         i = bk.tree[1]
-        t = bk.ev_time[i]
+        t = bk.tree_time[1]
         if t > t_stop:
             synchronise(p, bk, t_stop)
             return REACHED_TIME
@@ -443,14 +537,14 @@ def advance(p, bk, t_stop, collision_stop, max_events):
             return NO_MORE_EVENTS
         bk.now[0] = t
         ctr[C_EVENTS] += 1
-        kind = bk.ev_kind[i]
-        if kind == CROSSING:
+        if bk.cross_time[i] < bk.coll_time[i]:
             ctr[C_CROSSINGS] += 1
-            _cross_cell(p, bk, i, t)
-            _predict(p, bk, i, t, True)
-        elif kind == COLLISION:
-            j = bk.ev_partner[i]
-            if bk.coll_count[j] != bk.ev_pcount[i]:
+            _cross(p, bk, i, t)
+            continue
+        kind = bk.coll_kind[i]
+        if kind == COLLISION:
+            j = bk.coll_partner[i]
+            if bk.coll_count[j] != bk.coll_pcount[i]:
                 # the partner changed course since the prediction
                 ctr[C_INVALID] += 1
                 _predict(p, bk, i, t, True)
@@ -475,11 +569,9 @@ def advance(p, bk, t_stop, collision_stop, max_events):
             if ctr[C_COLLISIONS] >= collision_stop:
                 synchronise(p, bk, t)
                 return REACHED_COLLISIONS
-        elif kind == RECHECK:
-            _predict(p, bk, i, t, True)  # resume the undecided search from here
         else:
-            bk.ev_time[i] = np.inf
-            _tree_update(bk, i)
+            # RECHECK: resume the undecided search from here
+            _predict(p, bk, i, t, True)
     return EVENT_BUDGET
 
 
@@ -534,16 +626,17 @@ class EventEngine:
             head=np.full(int(np.prod(ncell)), -1, np.int64),
             nxt=np.full(n, -1, np.int64),
             prv=np.full(n, -1, np.int64),
-            ev_time=np.full(leaves, np.inf),
-            ev_kind=np.zeros(n, np.int64),
-            ev_partner=np.full(n, -1, np.int64),
-            ev_pcount=np.zeros(n, np.int64),
+            coll_time=np.full(n, np.inf),
+            coll_kind=np.zeros(n, np.int64),
+            coll_partner=np.full(n, -1, np.int64),
+            coll_pcount=np.zeros(n, np.int64),
             cross_time=np.full(n, np.inf),
             cross_dir=np.full(n, -1, np.int64),
             coll_count=np.zeros(n, np.int64),
             tlast=np.full(n, -np.inf),
             last_partner=np.full(n, -1, np.int64),
             tree=np.zeros(2 * leaves, np.int64),
+            tree_time=np.full(2 * leaves, np.inf),
             counters=np.zeros(N_COUNTERS, np.int64),
             params=np.array([restitution, collision_time, graze, 0.0, 0.0],
                             dtype=np.float64),
@@ -569,7 +662,8 @@ class EventEngine:
         c = self.book.counters
         return {"collisions": int(c[C_COLLISIONS]), "events": int(c[C_EVENTS]),
                 "crossings": int(c[C_CROSSINGS]), "invalidated": int(c[C_INVALID]),
-                "tc_elastic": int(c[C_TC_ELASTIC]), "search_failures": int(c[C_SEARCH_FAIL])}
+                "tc_elastic": int(c[C_TC_ELASTIC]), "search_failures": int(c[C_SEARCH_FAIL]),
+                "pair_tests": int(c[C_PAIRS]), "pair_searches": int(c[C_SEARCHES])}
 
     def advance(self, time=np.inf, collisions=None, max_events=200_000):
         """Process events towards ``time`` (absolute) or a total collision count.

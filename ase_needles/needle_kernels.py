@@ -23,6 +23,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .trig import sincos
 from .vec import JIT, axpy, cross, dot, norm, scale, sub
 
 #: Give up a single pair search after this many steps (counted as a search failure).
@@ -48,8 +49,7 @@ def rotate_axis(u, w, dt):
     p, wn = rotation_frame(u, w)
     if wn == 0.0 or dt == 0.0:
         return u
-    c = math.cos(wn * dt)
-    s = math.sin(wn * dt)
+    s, c = sincos(wn * dt)
     x = axpy(c, u, scale(s, p))
     return scale(1.0 / norm(x), x)
 
@@ -69,12 +69,10 @@ def closest_points(r12, u1, u2):
     return (c * b - a) / denom, (b - c * a) / denom
 
 
-@njit(**JIT)
+@njit(**JIT, inline="always")
 def _axes_at(tau, u1, p1, w1, u2, p2, w2):
-    c1 = math.cos(w1 * tau)
-    s1 = math.sin(w1 * tau)
-    c2 = math.cos(w2 * tau)
-    s2 = math.sin(w2 * tau)
+    s1, c1 = sincos(w1 * tau)
+    s2, c2 = sincos(w2 * tau)
     a = axpy(c1, u1, scale(s1, p1))
     b = axpy(c2, u2, scale(s2, p2))
     da = scale(w1, sub(scale(c1, p1), scale(s1, u1)))
@@ -82,7 +80,7 @@ def _axes_at(tau, u1, p1, w1, u2, p2, w2):
     return a, b, da, db
 
 
-@njit(**JIT)
+@njit(**JIT, inline="always")
 def _contact_function(tau, r, v, u1, p1, w1, u2, p2, w2):
     """``f`` and ``f'`` at time ``tau`` after the reference state of the pair."""
     a, b, da, db = _axes_at(tau, u1, p1, w1, u2, p2, w2)
@@ -101,7 +99,7 @@ def _valid_contact(tau, r, v, u1, p1, w1, u2, p2, w2, length1, length2):
     return abs(s1) <= 0.5 * length1 and abs(s2) <= 0.5 * length2
 
 
-@njit(**JIT)
+@njit(**JIT, inline="always")
 def segment_distance(r12, u1, u2, half1, half2):
     """Distance between two rods (centres ``r12`` apart, unit axes, half-lengths).
 
@@ -122,7 +120,7 @@ def segment_distance(r12, u1, u2, half1, half2):
     return norm(sub(axpy(s, u1, r12), scale(t, u2)))
 
 
-@njit(**JIT)
+@njit(**JIT, inline="always")
 def _sign(x):
     return 1.0 if x >= 0.0 else -1.0
 
@@ -134,8 +132,19 @@ def _refine(lo, hi, x, side, r, v, u1, p1, w1, u2, p2, w2):
     Newton steps where they shrink the bracket fast enough, bisection otherwise (as in
     Numerical Recipes' ``rtsafe``), to round-off. Returns the bracket's end on the
     approach side, so that after the collision the pair has not crossed the contact plane.
+
+    Round-off ends the search in one of two ways: the bracket is 4e-16 of the time wide,
+    or a Newton step has converged (it is below the time's round-off or below the root's
+    own uncertainty, the rounding error of ``f``, a few ulps of ``|r12|``, over ``|f'|``)
+    and a step of that size past the estimate closes the bracket. Plain rtsafe leaves the
+    far end of the bracket in place after Newton converges (Newton approaches from one
+    side) and bisects all the way down: 40 to 50 steps in a quarter of the calls. Where
+    round-off keeps the sign of ``f`` over a few ulps the step past the estimate doubles.
     """
+    f_noise = 8.0e-16 * max(norm(axpy(lo, v, r)), norm(axpy(hi, v, r)))
     dx_old = hi - lo
+    grow = 1.0
+    closing = 0.0  # width of the bracket if the last step crossed the root
     for _ in range(200):
         f, fp = _contact_function(x, r, v, u1, p1, w1, u2, p2, w2)
         if f == 0.0:
@@ -145,11 +154,26 @@ def _refine(lo, hi, x, side, r, v, u1, p1, w1, u2, p2, w2):
         else:
             hi = x
         width = hi - lo
-        if width <= 4.0e-16 * max(abs(lo), abs(hi)) + 1.0e-300:
+        scale_ = max(abs(lo), abs(hi))
+        if width <= 4.0e-16 * scale_ + 1.0e-300 or width <= closing:
             break
-        xn = x - f / fp if fp != 0.0 else lo - 1.0
-        if not (lo < xn < hi) or abs(2.0 * f) > abs(dx_old * fp):
+        closing = 0.0
+        xn = lo - 1.0
+        nudged = False
+        if fp != 0.0:
+            step = f / fp
+            tol = max(3.0e-16 * scale_, f_noise / abs(fp)) * grow + 1.0e-300
+            if abs(step) < tol:
+                # converged: step past the estimate
+                step = tol if step > 0.0 else -tol
+                grow *= 2.0
+                nudged = True
+            xn = x - step
+        if not (lo < xn < hi) or not (nudged or abs(2.0 * f) <= abs(dx_old * fp)):
             xn = lo + 0.5 * width
+            nudged = False
+        if nudged:
+            closing = abs(xn - x) * (1.0 + 1.0e-12)
         dx_old = abs(xn - x)
         if xn == x:
             break
@@ -182,6 +206,62 @@ def window(r, v, reach):
 
 
 @njit(**JIT)
+def _slab(r, v, n, half_width):
+    """Interval of ``tau`` where ``|n . (r + v tau)| <= half_width``; empty as ``(inf, inf)``."""
+    a = dot(n, r)
+    b = dot(n, v)
+    if b == 0.0:
+        if abs(a) <= half_width:
+            return -np.inf, np.inf
+        return np.inf, np.inf
+    t1 = (-half_width - a) / b
+    t2 = (half_width - a) / b
+    return min(t1, t2), max(t1, t2)
+
+
+@njit(**JIT)
+def plane_window(r, v, u1, om1, u2, om2, length1, length2):
+    """Interval of ``tau`` outside which two free rods cannot touch, from their planes of
+    rotation (no trigonometry; ``(-inf, inf)`` if neither rotates).
+
+    A rotating rod stays in the plane through its centre perpendicular to its angular
+    velocity, and the other rod, whatever its angle, stays within ``L/2 sin(angle between
+    the two angular velocities)`` of its own centre along that plane's normal ``n``
+    (its axis sweeps a circle, whose extent along ``n`` is ``sqrt(1 - (n . w_hat)**2)``;
+    ``L/2 |n . u|`` if it does not rotate). The rods can only touch while
+    ``|n . r12(tau)|`` is below that extent: a slab of times, one per rotating rod.
+    Axes are taken as perpendicular to their angular velocities up to the 1e-9 that scene
+    validation allows, and the slabs are widened by that much.
+    """
+    lo = -np.inf
+    hi = np.inf
+    w1 = norm(om1)
+    w2 = norm(om2)
+    slack = 1.0e-9 * (length1 + length2)
+    if w1 > 0.0:
+        n = scale(1.0 / w1, om1)
+        if w2 > 0.0:
+            c = dot(n, om2) / w2
+            extent = 0.5 * length2 * math.sqrt(max(0.0, 1.0 - c * c))
+        else:
+            extent = 0.5 * length2 * abs(dot(n, u2))
+        a, b = _slab(r, v, n, extent + slack)
+        lo = max(lo, a)
+        hi = min(hi, b)
+    if w2 > 0.0:
+        n = scale(1.0 / w2, om2)
+        if w1 > 0.0:
+            c = dot(n, om1) / w1
+            extent = 0.5 * length1 * math.sqrt(max(0.0, 1.0 - c * c))
+        else:
+            extent = 0.5 * length1 * abs(dot(n, u1))
+        a, b = _slab(r, v, n, extent + slack)
+        lo = max(lo, a)
+        hi = min(hi, b)
+    return lo, hi
+
+
+@njit(**JIT)
 def contact_time(r, v, u1, om1, u2, om2, length1, length2, tau_start, tau_end, graze):
     """Earliest contact of two free-flying needles in ``[tau_start, tau_end)``.
 
@@ -211,6 +291,11 @@ def contact_time(r, v, u1, om1, u2, om2, length1, length2, tau_start, tau_end, g
     t_in, t_out = window(r, v, reach)
     lo = max(t_in, tau_start)
     hi = min(t_out, tau_end)
+    if not lo < hi:
+        return np.inf, 0
+    t_in, t_out = plane_window(r, v, u1, om1, u2, om2, length1, length2)
+    lo = max(t_in, lo)
+    hi = min(t_out, hi)
     if not lo < hi:
         return np.inf, 0
 

@@ -345,3 +345,53 @@ def test_segment_distance_against_brute_force_minimum():
         angle = math.asin(min(1.0, float(np.linalg.norm(np.cross(u1, u2)))))
         assert got <= grid + 1e-12 + 2 * angle * (half1 + half2)
         assert got >= grid - h / math.sqrt(2)
+
+
+def _random_contact(rng, kind):
+    """A pair built backwards from a contact at a random time ``T``: the rods cross at
+    ``s1, s2`` inside both at ``T``; then free flight back to ``tau = 0``. ``kind``:
+    both rotating, one rotating, parallel angular velocities, neither rotating."""
+    def unit():
+        x = rng.normal(size=3)
+        return x / np.linalg.norm(x)
+
+    def perp(u):
+        g = rng.normal(scale=3.0, size=3)
+        return g - g.dot(u) * u
+
+    big_t = rng.uniform(0.01, 3.0)
+    u1, u2 = unit(), unit()
+    s1, s2 = rng.uniform(-0.5, 0.5, size=2)
+    cross_point = rng.normal(size=3)
+    c1, c2 = cross_point - s1 * u1, cross_point - s2 * u2
+    w1, w2 = perp(u1), perp(u2)
+    if kind == "one":
+        w2 = np.zeros(3)
+    elif kind == "parallel":
+        # both angular velocities along u1 x u2, so perpendicular to both axes
+        n = np.cross(u1, u2)
+        n /= np.linalg.norm(n)
+        w1, w2 = 2.5 * n, -1.5 * n
+    elif kind == "none":
+        w1, w2 = np.zeros(3), np.zeros(3)
+    v1, v2 = rng.normal(size=3), rng.normal(size=3)
+    r = (c1 - v1 * big_t) - (c2 - v2 * big_t)
+    return (big_t, tup(r), tup(v1 - v2), tup(rodrigues(u1, w1, -big_t)), tup(w1),
+            tup(rodrigues(u2, w2, -big_t)), tup(w2))
+
+
+@pytest.mark.parametrize("kind", ["both", "one", "parallel", "none"])
+def test_plane_window_holds_every_contact(kind):
+    """The search's trigonometry-free filter: a rotating rod stays in its plane of
+    rotation, the other within ``L/2 sin(angle of the angular velocities)`` of it. Every
+    contact of pairs built backwards from a known contact lies inside the window, and the
+    window is not trivially everything (it rejects some of them shifted in time)."""
+    rng = np.random.default_rng(11)
+    narrowed = 0
+    for _ in range(2000):
+        big_t, r, v, u1, w1, u2, w2 = _random_contact(rng, kind)
+        lo, hi = nk.plane_window(r, v, u1, w1, u2, w2, 1.0, 1.0)
+        assert lo <= big_t <= hi
+        narrowed += math.isfinite(hi - lo)
+    if kind != "none":
+        assert narrowed == 2000
