@@ -49,6 +49,10 @@ NO_EVENT = 0
 COLLISION = 1
 RECHECK = 3  # a pair search stopped undecided (needle_kernels.MAX_SEARCH_STEPS): go on
 
+# status of a pair prediction
+SEARCHED = 1
+UNDECIDED = 2
+
 # counters
 C_COLLISIONS = 0
 C_EVENTS = 1
@@ -91,8 +95,13 @@ def move_to(p, i, t):
 
 
 def pair_time(p, bk, i, j, shift, now, horizon):
-    """Contact time of ``i`` (at ``now``) with ``j``'s image ``+shift``, or ``inf``; and
-    whether the search stopped undecided at that time (then no contact before it)."""
+    """Contact time of ``i`` (at ``now``) with ``j``'s image ``+shift``, or ``inf``; and a
+    status: ``SEARCHED`` if a contact search ran, ``UNDECIDED`` if it stopped undecided at
+    that time (then no contact before it), 0 if the pair was rejected before any search.
+
+    Nothing here writes to memory: a store in the loop over candidates (a counter) made
+    every candidate reload the particle's own state (measured: +50% per sphere prediction).
+    """
 
 
 def collide(p, bk, i, j, restitution):
@@ -132,12 +141,11 @@ def _relative(p, i, j, shift, now):
 
 
 def _pair_time_needles(p, bk, i, j, shift, now, horizon):
-    bk.counters[C_PAIRS] += 1
     r, v, dtj = _relative(p, i, j, shift, now)
     reach = 0.5 * (p.length[i] + p.length[j])
     t_in, t_out = nk.window(r, v, reach)
     if not (t_in < horizon - now and t_out > 0.0):
-        return np.inf, False  # the bounding spheres do not meet before the horizon
+        return np.inf, 0  # the bounding spheres do not meet before the horizon
     wj = row(p.angular_velocity, j)
     ui = row(p.axis, i)
     wi = row(p.angular_velocity, i)
@@ -145,8 +153,7 @@ def _pair_time_needles(p, bk, i, j, shift, now, horizon):
     # not rotate, and then it is the same at every time)
     t_a, t_b = nk.plane_window(r, v, ui, wi, row(p.axis, j), wj, p.length[i], p.length[j])
     if not (max(t_in, t_a) < min(t_out, t_b, horizon - now) and t_b > 0.0):
-        return np.inf, False
-    bk.counters[C_SEARCHES] += 1
+        return np.inf, 0
     uj = nk.rotate_axis(row(p.axis, j), wj, dtj)
     tau_start = 0.0
     if bk.last_partner[i] == j and bk.last_partner[j] == i and bk.tlast[i] == bk.tlast[j]:
@@ -162,20 +169,18 @@ def _pair_time_needles(p, bk, i, j, shift, now, horizon):
                 r_c, v, nk.rotate_axis(ui, wi, tau_c), wi,
                 nk.rotate_axis(uj, wj, tau_c), wj, p.length[i], p.length[j])
             if f2max == 0.0:
-                return np.inf, False  # no rotation: f is linear, moves away for ever
+                return np.inf, SEARCHED  # no rotation: f is linear, moves away for ever
             tau_start = max(0.0, tau_c + slope / f2max)
     tau, status = nk.contact_time(r, v, ui, wi, uj, wj, p.length[i], p.length[j],
                                   tau_start, horizon - now, bk.params[P_GRAZE])
-    bk.counters[C_SEARCH_FAIL] += status
     # status 1: undecided up to tau; the caller predicts again from there
-    return now + tau, status == 1
+    return now + tau, UNDECIDED if status == 1 else SEARCHED
 
 
 def _pair_time_spheres(p, bk, i, j, shift, now, horizon):
-    bk.counters[C_PAIRS] += 1
     r, v, _ = _relative(p, i, j, shift, now)
     tau = sk.contact_time(r, v, 0.5 * (p.diameter[i] + p.diameter[j]), 0.0, horizon - now)
-    return now + tau, False
+    return now + tau, 0
 
 
 @overload(pair_time, jit_options=JIT, inline="always")
@@ -244,7 +249,7 @@ def _cell_flat(bk, cx, cy, cz):
     return cx + bk.ncell[0] * (cy + bk.ncell[1] * cz)
 
 
-@njit(**JIT)
+@njit(**JIT, inline="always")
 def _cell_insert(bk, i, c):
     bk.cell[i] = c
     h = bk.head[c]
@@ -255,7 +260,7 @@ def _cell_insert(bk, i, c):
     bk.head[c] = i
 
 
-@njit(**JIT)
+@njit(**JIT, inline="always")
 def _cell_remove(bk, i):
     c = bk.cell[i]
     a = bk.prv[i]
@@ -268,7 +273,7 @@ def _cell_remove(bk, i):
         bk.prv[b] = a
 
 
-@njit(**JIT)
+@njit(**JIT, inline="always")
 def _crossing(p, bk, i, now):
     """Time and direction (``2*dim + (0 up | 1 down)``) of ``i`` leaving its cell."""
     cc = _cell_coords(bk, bk.cell[i])
@@ -290,7 +295,7 @@ def _crossing(p, bk, i, now):
     return now + max(best, 0.0), direction
 
 
-@njit(**JIT)
+@njit(**JIT, inline="always")
 def _tree_update(bk, i):
     """Particle ``i``'s event time changed: replay its path to the root.
 
@@ -351,26 +356,40 @@ def _neighbour(c, d, n, length):
 
 
 @njit(**JIT, inline="always")
-def _scan_cell(p, bk, i, c, shift, now, best, partner, kind):
+def _scan_cell(p, bk, i, c, shift, now, best, partner, kind, tally):
     """Earliest contact before ``best`` of ``i`` with the particles of cell ``c`` (image
-    ``+shift``); returns the updated ``(best, partner, kind)``."""
+    ``+shift``); returns the updated ``(best, partner, kind, tally)``, ``tally`` counting
+    candidates, searches and undecided searches as ``candidates + 2**20 * searches +
+    2**40 * undecided`` (kept in a register; see ``pair_time``)."""
     j = bk.head[c]
     while j >= 0:
         if j != i:
-            t, undecided = pair_time(p, bk, i, j, shift, now, best)
+            t, status = pair_time(p, bk, i, j, shift, now, best)
+            tally += 1
+            if status != 0:
+                tally += 1 << 20
+                if status == UNDECIDED:
+                    tally += 1 << 40
             if t < best:
                 best = t
-                if undecided:
+                if status == UNDECIDED:
                     partner = -1
                     kind = RECHECK
                 else:
                     partner = j
                     kind = COLLISION
         j = bk.nxt[j]
-    return best, partner, kind
+    return best, partner, kind, tally
 
 
-@njit(**JIT)
+@njit(**JIT, inline="always")
+def _count(bk, tally):
+    bk.counters[C_PAIRS] += tally & ((1 << 20) - 1)
+    bk.counters[C_SEARCHES] += (tally >> 20) & ((1 << 20) - 1)
+    bk.counters[C_SEARCH_FAIL] += tally >> 40
+
+
+@njit(**JIT, inline="always")
 def _set_collision(bk, i, t, partner, kind):
     bk.coll_time[i] = t
     bk.coll_kind[i] = kind
@@ -392,6 +411,7 @@ def _predict(p, bk, i, now, update_tree):
     best = np.inf
     partner = -1
     kind = NO_EVENT
+    tally = 0
     cx, cy, cz = _cell_coords(bk, bk.cell[i])
     nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
     for dz in range(-1, 2):
@@ -400,8 +420,10 @@ def _predict(p, bk, i, now, update_tree):
             y, sy = _neighbour(cy, dy, ny, bk.box[1])
             for dx in range(-1, 2):
                 x, sx = _neighbour(cx, dx, nx, bk.box[0])
-                best, partner, kind = _scan_cell(p, bk, i, _cell_flat(bk, x, y, z),
-                                                 (sx, sy, sz), now, best, partner, kind)
+                best, partner, kind, tally = _scan_cell(
+                    p, bk, i, _cell_flat(bk, x, y, z), (sx, sy, sz), now, best, partner,
+                    kind, tally)
+    _count(bk, tally)
     _set_collision(bk, i, best, partner, kind)
     bk.cross_time[i], bk.cross_dir[i] = _crossing(p, bk, i, now)
     if update_tree:
@@ -448,6 +470,7 @@ def _cross(p, bk, i, now):
         _predict(p, bk, i, now, True)
         return
     best = bk.coll_time[i]
+    tally = 0
     nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
     # the new layer: offset ``step`` along ``k``, all 9 combinations across it
     for a in range(-1, 2):
@@ -461,8 +484,10 @@ def _cross(p, bk, i, now):
             x, sx = _neighbour(cx, dx, nx, bk.box[0])
             y, sy = _neighbour(cy, dy, ny, bk.box[1])
             z, sz = _neighbour(cz, dz, nz, bk.box[2])
-            best, partner, kind = _scan_cell(p, bk, i, _cell_flat(bk, x, y, z),
-                                             (sx, sy, sz), now, best, partner, kind)
+            best, partner, kind, tally = _scan_cell(
+                p, bk, i, _cell_flat(bk, x, y, z), (sx, sy, sz), now, best, partner, kind,
+                tally)
+    _count(bk, tally)
     if best < bk.coll_time[i]:
         _set_collision(bk, i, best, partner, kind)
     bk.cross_time[i], bk.cross_dir[i] = _crossing(p, bk, i, now)

@@ -17,18 +17,14 @@ def contact_time(r, v, diameter, tau_start, tau_end):
     (``r . v < 0``) collide, so a pair that has just collided is never found again.
     """
     b = dot(r, v)
-    if b >= 0.0:
-        return np.inf
     vv = dot(v, v)
     c0 = dot(r, r) - diameter * diameter
     disc = b * b - vv * c0
-    if disc < 0.0:
-        return np.inf
-    # the smaller root, in the form without cancellation; a round-off overlap collides now
-    tau = max(c0 / (math.sqrt(disc) - b), 0.0)
-    if tau < tau_start or tau >= tau_end:
-        return np.inf
-    return tau
+    # without branches on the data (half the pairs recede: unpredictable): the smaller
+    # root in the form without cancellation, a round-off overlap colliding now
+    tau = max(c0 / (math.sqrt(max(disc, 0.0)) + abs(b) + 1e-300), 0.0)
+    ok = (b < 0.0) & (disc >= 0.0) & (tau >= tau_start) & (tau < tau_end)
+    return tau if ok else np.inf
 
 
 @njit(**JIT)
