@@ -9,7 +9,16 @@ sampling, and the total energy and ``T_tr/T_rot`` are plotted against time toget
 
 Writes ``<out>.extxyz`` (every sample, full precision), ``<out>.png`` and prints a table.
 
-Wall time (2-core Xeon, one core used): about 2 minutes for the full scene; ``--quick``
+What to expect: the simulation follows the theory to a few parts in a thousand for the
+first mean free times, where the theory's assumptions (isotropic Gaussian velocities, no
+correlations) hold; in the algebraic stage its energy runs 3-6% above the curve and
+``T_tr/T_rot`` scatters about 1-3% above the asymptotic ratio (seed 1, full scene:
++4.1...+5.6% from t = 80 on). The theory averages over isotropic velocities, but
+collisions kick a needle only perpendicular to its axis, so the velocity along the axis
+runs warmer (``T_par/T_perp`` = 1.03-1.06 measured) and the gas dissipates a little less.
+
+Wall time (2-core Xeon, one core used): full scene 1.17 million collisions in 165 s
+with other jobs sharing the cores (117 s on a quiet machine); ``--quick``
 (``N = 2000``, same density) about 25 s, plus about 15 s of numba compilation on the
 first run.
 
@@ -81,7 +90,8 @@ def main(argv=None):
               f"{energy[j] / at_energy[j] - 1:+8.2%} {ratio[j]:13.4f} {th_ratio:8.4f}")
     print(f"asymptotic T_tr/T_rot (theory): {theory.asymptotic_ratio(restitution, k):.4f}")
 
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.4, 7.2), sharex=True)
+    fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(6.4, 9.0), sharex=True,
+                                        gridspec_kw={"height_ratios": [3, 3, 1.6]})
     ax1.loglog(tt[1:], th_energy[1:], "-", color="C0", label="theory (cooling_curve)")
     ax1.loglog(t[1:], energy[1:], "o", ms=4, mfc="none", color="C1",
                label=f"simulation, N = {n}")
@@ -95,9 +105,13 @@ def main(argv=None):
     ax2.loglog(t[good], ratio[good], "o", ms=4, mfc="none", color="C1", label="simulation")
     ax2.axhline(theory.asymptotic_ratio(restitution, k), color="gray", ls=":",
                 label="asymptotic ratio")
-    ax2.set_xlabel(r"time $t$  [$L\,(m/T_{tr}(0))^{1/2}$]")
     ax2.set_ylabel(r"$T_{tr} / T_{rot}$")
     ax2.legend()
+    ax3.semilogx(t[1:], 100 * (energy[1:] / at_energy[1:] - 1), "o", ms=4, mfc="none",
+                 color="C1")
+    ax3.axhline(0.0, color="C0")
+    ax3.set_ylabel("$E$: sim/theory $-$ 1 [%]")
+    ax3.set_xlabel(r"time $t$  [$L\,(m/T_{tr}(0))^{1/2}$]")
     fig.tight_layout()
     fig.savefig(f"{args.out}.png", dpi=120)
     print(f"wrote {args.out}.extxyz and {args.out}.png")
