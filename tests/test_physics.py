@@ -86,24 +86,33 @@ def test_elastic_sphere_collision_frequency_matches_enskog(phi):
 
 
 @pytest.mark.slow
-def test_smooth_spheres_follow_haffs_law_in_collision_count():
-    """T against collisions per particle, averaged over three independent gases of 4000
-    (a single gas fluctuates by about 1% here, which history accumulates)."""
-    e, n = 0.9, 4000
+def test_smooth_spheres_follow_haffs_law_in_collision_count_and_time():
+    """T against collisions per particle, and against time, averaged over three
+    independent gases of 4000 (a single gas fluctuates by about 1% here, which history
+    accumulates). In time the law also carries the Enskog collision frequency with the
+    Carnahan-Starling contact value (``theory.haff_temperature``)."""
+    from ase_needles import theory
+
+    e, n, phi = 0.9, 4000, 0.05
     # T falls by a factor 10: Ncoll/N = 3 ln(10) / (2 (1 - e^2)). (Further down, T drifts
     # above the law by a few per cent: velocity correlations of the cooling state, seen
     # with the TC model off and in smaller boxes too.)
     targets = np.linspace(0.0, 3 * math.log(10.0) / (2 * (1 - e * e)), 9)[1:]
-    ratios = []
+    ratios, in_time = [], []
     for seed in (41, 42, 43):
-        atoms = sphere_gas(n, 0.05, seed=seed)
+        atoms = sphere_gas(n, phi, seed=seed)
         t0 = temperatures(atoms)[0]
         dyn = EventDrivenDynamics(atoms, 1.0, restitution=e)
-        row = []
+        row, row_t = [], []
         for c in targets:
             dyn.run_until(collisions=int(round(c * n)))
             expected = t0 * math.exp(-2.0 * (1 - e * e) * dyn.collisions / (3.0 * n))
             row.append(temperatures(atoms)[0] / expected)
+            row_t.append(temperatures(atoms)[0] / theory.haff_temperature(
+                dyn.get_time(), restitution=e, packing_fraction=phi, T0=t0))
         ratios.append(row)
+        in_time.append(row_t)
     mean = np.mean(ratios, axis=0)
     assert np.all(np.abs(mean - 1.0) < 0.03), mean
+    mean_t = np.mean(in_time, axis=0)
+    assert np.all(np.abs(mean_t - 1.0) < 0.03), mean_t
