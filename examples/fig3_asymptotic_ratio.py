@@ -16,12 +16,21 @@ Results go to the folder ``--results`` (default ``<out>_results``): one trajecto
 one JSON summary per run, and ``summary.csv`` with the theory beside every run. The sweep
 resumes: rerunning skips the runs already complete, so a second call only redraws.
 
+What to expect (``--quick``, measured): at ``e = 0.9`` simulation and theory agree within
+0.2-1.3%; at ``e = 0.7`` the simulation lies 2-3% above, at ``e = 0.5`` 3-4% (7% for the
+dumbbell, ``k = 2``). The theory averages over isotropic Gaussian velocities; collisions
+kick a needle only perpendicular to its axis, so the velocity along the axis, which the
+collisions do not see, runs warmer the more inelastic the gas, and ``T_tr`` comes out
+above the theory's. (With the TC model on at ``1e-3`` mean free times the deviation at
+``e = 0.5`` was up to 12%: two thirds of the collisions there were the model's elastic
+rattling. It is off by default.)
+
 Writes ``<out>.png`` and prints a table. Wall time on a 2-core machine (two worker
 processes), from an empty results folder: ``--quick`` (``N = 500``, ``e = 0.5, 0.7,
-0.9``, 3 seeds: 36 runs, about 350 s of run time in all) measured 188 s and 204 s, with
-another job sharing the cores; the default (``N = 1000``, ``e = 0.5`` to ``0.9`` in steps of 0.1, 4
-seeds: 80 runs) not measured, about 15 to 20 minutes by the per-run times of the quick
-grid. A rerun with complete results takes about 3 s.
+0.9``, 3 seeds: 36 runs) measured 188-209 s with other jobs sharing the cores; the
+default (``N = 1000``, ``e = 0.5`` to ``0.9`` in steps of 0.1, 4 seeds: 80 runs) not
+measured, about 15 to 20 minutes by the per-run times of the quick grid. A rerun with
+complete results takes about 3 s.
 
 Run:  python examples/fig3_asymptotic_ratio.py [--quick] [--n 1000] [--seeds 4]
           [--out fig3] [--results DIR] [--scheduler ADDRESS] [--workers N]
