@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .vec import axpy, cross, dot, norm, scale, sub
+from .vec import add, axpy, cross, dot, norm, scale, sub
 
 #: Give up a single pair search after this many steps (counted as a search failure).
 MAX_SEARCH_STEPS = 100_000
@@ -31,6 +31,8 @@ MAX_SEARCH_STEPS = 100_000
 CA_STEPS = 16
 #: which takes over once the rods are closer than this fraction of their mean length
 CA_SWITCH = 0.05
+#: largest distance of the lines, relative to the mean half-length, at a contact
+MEET_TOLERANCE = 1e-9
 
 
 @njit(cache=True)
@@ -55,18 +57,36 @@ def rotate_axis(u, w, dt):
 
 
 @njit(cache=True)
+def line_normal(u1, u2):
+    """``u1 x u2`` to full relative precision however close to parallel the axes are.
+
+    Written ``u1 x (u2 - u1)`` (``u1 x (u2 + u1)`` for antiparallel axes): the difference
+    of nearly equal components is exact, so no product cancels. The plain cross product
+    carries an absolute error ~1e-16, which at an angle of 1e-15 turns its direction by
+    ~0.1 rad, leaving it off perpendicular to the rods: the contact function's roots
+    move by ~0.1 L and an elastic collision no longer conserves energy.
+    """
+    if dot(u1, u2) >= 0.0:
+        return cross(u1, sub(u2, u1))
+    return cross(u1, add(u2, u1))
+
+
+@njit(cache=True)
 def closest_points(r12, u1, u2):
     """Parameters ``s1, s2`` of the closest points of the lines through two rods.
 
-    Returns ``inf`` for parallel lines, which never count as a contact.
+    Returns ``inf`` for parallel lines, which never count as a contact. The forms of
+    physics.md, ``(c b - a) / (1 - c^2)`` and ``(b - c a) / (1 - c^2)`` with
+    ``c = u1 . u2``, ``a = r12 . u1``, ``b = r12 . u2``, are written with ``n = u1 x u2``
+    (``1 - c^2 = |n|^2``, ``u1 - c u2 = u2 x n``, ``u2 - c u1 = n x u1``): ``1 - c^2``
+    rounds to 0 below an angle of about 1e-8 rad, ``|n|^2`` keeps full relative precision
+    down to any angle.
     """
-    c = dot(u1, u2)
-    denom = 1.0 - c * c
+    n = line_normal(u1, u2)
+    denom = dot(n, n)
     if denom <= 0.0:
         return np.inf, np.inf
-    a = dot(r12, u1)
-    b = dot(r12, u2)
-    return (c * b - a) / denom, (b - c * a) / denom
+    return -dot(r12, cross(u2, n)) / denom, dot(r12, cross(n, u1)) / denom
 
 
 @njit(cache=True)
@@ -87,7 +107,7 @@ def _contact_function(tau, r, v, u1, p1, w1, u2, p2, w2):
     """``f`` and ``f'`` at time ``tau`` after the reference state of the pair."""
     a, b, da, db = _axes_at(tau, u1, p1, w1, u2, p2, w2)
     x = axpy(tau, v, r)
-    n = cross(a, b)
+    n = line_normal(a, b)
     f = dot(x, n)
     fp = dot(v, n) + dot(x, cross(da, b)) + dot(x, cross(a, db))
     return f, fp
@@ -95,9 +115,21 @@ def _contact_function(tau, r, v, u1, p1, w1, u2, p2, w2):
 
 @njit(cache=True)
 def _valid_contact(tau, r, v, u1, p1, w1, u2, p2, w2, length1, length2):
-    """Whether the lines meet inside both rods at ``tau``."""
+    """Whether the lines meet inside both rods at ``tau`` (a root of ``f``).
+
+    ``f = r12 . (u1 x u2)`` also vanishes where the rods turn parallel (``u1 x u2 = 0``)
+    with the lines apart, so the distance of the lines, ``|f| / |u1 x u2|``, must vanish
+    too: within ``MEET_TOLERANCE`` of the mean half-length (at a root refined to
+    round-off it is round-off).
+    """
     a, b, _, _ = _axes_at(tau, u1, p1, w1, u2, p2, w2)
-    s1, s2 = closest_points(axpy(tau, v, r), a, b)
+    x = axpy(tau, v, r)
+    n = line_normal(a, b)
+    gap = MEET_TOLERANCE * 0.25 * (length1 + length2)
+    f = dot(x, n)
+    if not f * f <= gap * gap * dot(n, n):
+        return False
+    s1, s2 = closest_points(x, a, b)
     return abs(s1) <= 0.5 * length1 and abs(s2) <= 0.5 * length2
 
 
@@ -203,9 +235,12 @@ def contact_time(r, v, u1, om1, u2, om2, length1, length2, tau_start, tau_end, g
     Returns
     -------
     tau : float
-        Contact time, ``inf`` if there is none in the interval.
+        Contact time, ``inf`` if there is none in the interval; with status 1, the time
+        the search reached (later than ``tau_start``): no contact before it.
     status : int
-        0 normal, 1 the search hit ``MAX_SEARCH_STEPS`` (counted by the engine).
+        0 normal, 1 the search hit ``MAX_SEARCH_STEPS`` before deciding (a needle
+        spinning ``10**6`` times faster than the pair closes crosses the other's line
+        ``10**5`` times in one window); the engine searches again from ``tau``.
     """
     reach = 0.5 * (length1 + length2)
     t_in, t_out = window(r, v, reach)
@@ -225,6 +260,8 @@ def contact_time(r, v, u1, om1, u2, om2, length1, length2, tau_start, tau_end, g
     # can close faster than vmax: far from contact it skips the crossings of the infinite
     # lines (roots of f outside the rods) that the search on f would have to resolve
     vmax = speed + 0.5 * (length1 * w1 + length2 * w2)
+    if vmax == 0.0:
+        return np.inf, 0  # neither moves relative to the other: nothing ever changes
     near = CA_SWITCH * reach
     t = lo
     for _ in range(CA_STEPS):
@@ -253,7 +290,20 @@ def contact_time(r, v, u1, om1, u2, om2, length1, length2, tau_start, tau_end, g
             return root, 0
         return np.inf, 0
 
+    flat = 0
     for _ in range(MAX_SEARCH_STEPS):
+        if f == 0.0 and fp == 0.0:
+            # no information here; exactly zero at three successive points, f vanishes
+            # identically (f is analytic in t): the lines stay coplanar, e.g. a rod
+            # turning in the plane of a parallel one. The contact function cannot see a
+            # contact there, nor could the rule act (its normal u1 x u2 is normal to the
+            # plane of the motion): a degenerate case the model leaves out; decide now
+            # rather than creep on in minimum steps
+            flat += 1
+            if flat >= 3:
+                return np.inf, 0
+        else:
+            flat = 0
         side = _sign(f) if f != 0.0 else _sign(fp)
         h = side * f
         hp = side * fp
@@ -297,7 +347,9 @@ def contact_time(r, v, u1, om1, u2, om2, length1, length2, tau_start, tau_end, g
         t = t_new
         f = f_new
         fp = fp_new
-    return np.inf, 1
+    # undecided: report how far the search got (every step advanced it), so that the
+    # caller resumes there instead of taking it for no contact
+    return (t, 1) if t > lo else (np.inf, 1)
 
 
 @njit(cache=True)
@@ -322,7 +374,7 @@ def collision_impulse(r12, v1, v2, u1, u2, om1, om2, mass1, mass2, inertia1, ine
     ``1/m1 + 1/m2 + s1^2/I1 + s2^2/I2``.
     """
     s1, s2 = closest_points(r12, u1, u2)
-    n = cross(u1, u2)
+    n = line_normal(u1, u2)
     n = scale(1.0 / norm(n), n)
     # contact-point velocities v + s (w x u)
     rel = sub(axpy(s1, cross(om1, u1), v1), axpy(s2, cross(om2, u2), v2))
