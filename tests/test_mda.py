@@ -198,6 +198,21 @@ def test_universe_from_atoms_gives_the_frames_of_the_file(needle_run):
 
 
 # ---------------------------------------------------------------------------- OVITO
+# Reading needs only ``pip install ovito``. Rendering needs more: every OVITO renderer
+# (Tachyon, OpenGL, OSPRay) runs on OVITO's Vulkan backend, so it needs a Vulkan loader and
+# driver (Debian: libvulkan1 mesa-vulkan-drivers); without them the render tests skip.
+
+
+def _render_or_skip(render, *args, **kwargs):
+    """``render(*args, **kwargs)``, or a skip when OVITO finds no Vulkan to render with."""
+    try:
+        return render(*args, **kwargs)
+    except RuntimeError as err:
+        if "Vulkan graphics backend" not in str(err):
+            raise
+        reason = " ".join(str(err).split("\n\n")[0].split()).split(" Install")[0]
+        pytest.skip(f"OVITO cannot render on this machine: {reason} "
+                    "(Debian: apt-get install libvulkan1 mesa-vulkan-drivers)")
 
 
 def test_ovito_reads_needles_as_oriented_cylinders(needle_run):
@@ -205,17 +220,101 @@ def test_ovito_reads_needles_as_oriented_cylinders(needle_run):
     pipeline = ovito_io.import_file(str(needle_run))
     assert pipeline.source.num_frames == FRAMES
     back = ase.io.read(needle_run, index=":")
+    for k in range(FRAMES):
+        data = pipeline.compute(k)
+        assert data.attributes["time"] == back[k].info["time"]
+        np.testing.assert_allclose(np.asarray(data.cell[:, :3]), back[k].cell[:], rtol=1e-15)
+        np.testing.assert_allclose(np.asarray(data.particles.positions),
+                                   back[k].positions, rtol=0, atol=1e-12)
+        # OVITO keeps both viewer properties in single precision
+        q = np.asarray(data.particles["Orientation"], dtype=np.float64)
+        shape = np.asarray(data.particles["Aspherical Shape"], dtype=np.float64)
+        u = back[k].arrays["axis"]
+        length = back[k].arrays["length"]
+        # OVITO turns a cylinder's local z axis by the (x, y, z, w) quaternion: the rod
+        # direction is the needle axis, for every needle of every frame
+        np.testing.assert_allclose(rotate_z(q), u, rtol=0, atol=1e-6)
+        np.testing.assert_allclose(shape[:, 2], length, rtol=1e-7)
+        np.testing.assert_allclose(shape[:, 0], io.NEEDLE_DISPLAY_RADIUS * length, rtol=1e-7)
+        np.testing.assert_allclose(shape[:, 1], shape[:, 0])
+
+
+def test_ovito_reads_spheres_with_their_radius(sphere_run):
+    ovito_io = pytest.importorskip("ovito.io")
+    pipeline = ovito_io.import_file(str(sphere_run))
+    back = ase.io.read(sphere_run, index=":")
     for k in (0, FRAMES - 1):
         data = pipeline.compute(k)
-        q = np.asarray(data.particles["Orientation"])
-        shape = np.asarray(data.particles["Aspherical Shape"])
-        u = back[k].arrays["axis"]
-        # OVITO stores both in single precision
-        np.testing.assert_allclose(rotate_z(q), u, atol=1e-6)
-        np.testing.assert_allclose(shape[:, 2], back[k].arrays["length"], rtol=1e-7)
-        np.testing.assert_allclose(shape[:, 0], 0.02 * back[k].arrays["length"], rtol=1e-7)
-        np.testing.assert_allclose(np.asarray(data.particles.positions),
-                                   back[k].positions, rtol=0, atol=1e-5)
+        assert "Orientation" not in data.particles and "Aspherical Shape" not in data.particles
+        np.testing.assert_allclose(np.asarray(data.particles["Radius"]),
+                                   0.5 * back[k].arrays["diameter"], rtol=1e-7)
+
+
+def test_ovito_draws_each_needle_along_its_axis_with_its_length(tmp_path):
+    """What OVITO draws, not only what it reads: four black needles rendered from the top
+    (along -z) and the front (along +y) with an orthographic camera; each needle's pixels
+    lie centred on its position, along the projection of its axis, as long as its
+    projected length. A conjugated or reordered quaternion would tilt the front view."""
+    ovito_io = pytest.importorskip("ovito.io")
+    from matplotlib.image import imread
+    from ovito.modifiers import ComputePropertyModifier
+    from ovito.vis import ParticlesVis, TachyonRenderer, Viewport
+
+    box, length, radius, px = 10.0, 3.0, 0.15, 240
+    centres = np.array([[2.5, 2.5, 2.5], [7.5, 2.5, 7.5], [2.5, 7.5, 7.5], [7.5, 7.5, 2.5]])
+    axes = np.array([[1, 2, 3], [-2, 1, 1.5], [1, -1.5, -1], [2, 1, -1.5]], dtype=float)
+    axes /= np.linalg.norm(axes, axis=1)[:, None]
+    n = len(axes)
+    atoms = ase.Atoms(f"X{n}", positions=centres, cell=[box] * 3, pbc=True,
+                      masses=np.ones(n), momenta=np.zeros((n, 3)))
+    atoms.arrays.update(axis=axes, angular_velocity=np.zeros((n, 3)),
+                        length=np.full(n, length), inertia=np.ones(n))
+    path = tmp_path / "four.extxyz"
+    path.write_text(io.format_frame(atoms))
+
+    pipeline = ovito_io.import_file(str(path))
+    pipeline.modifiers.append(ComputePropertyModifier(output_property="Color",
+                                                      expressions=["0", "0", "0"]))
+    pipeline.modifiers.append(ComputePropertyModifier(  # thicker, same length
+        output_property="Aspherical Shape",
+        expressions=[str(radius), str(radius), "AsphericalShape.Z"]))
+    pipeline.source.data.particles.vis.shape = ParticlesVis.Shape.Cylinder
+    pipeline.source.data.cell.vis.enabled = False
+    pipeline.compute()  # evaluated before it enters the scene, as in the example
+    pipeline.add_to_scene()
+    try:
+        # (camera direction, world axes along the image's right and up)
+        for view, (right, up) in (((0, 0, -1), (0, 1)), ((0, 1, 0), (0, 2))):
+            depth = 3 - right - up
+            camera = np.full(3, box / 2)
+            camera[depth] -= 20.0 * sum(view)
+            # orthographic fov: half the visible height in world units
+            viewport = Viewport(type=Viewport.Type.Ortho, camera_pos=tuple(camera),
+                                camera_dir=view, fov=box / 2)
+            out = tmp_path / f"view{depth}.png"
+            renderer = TachyonRenderer(ambient_occlusion=False, shadows=False,
+                                       antialiasing=False)
+            _render_or_skip(viewport.render_image, size=(px, px), filename=str(out),
+                            background=(1.0, 1.0, 1.0), renderer=renderer)
+            rows, cols = np.nonzero(np.all(imread(out)[..., :3] < 0.5, axis=-1))
+            world = np.stack([(cols + 0.5) * box / px, box - (rows + 0.5) * box / px], axis=1)
+            pixel = box / px
+            for centre, u in zip(centres, axes, strict=True):
+                mine = world[np.all(np.abs(world - centre[[right, up]]) < box / 4, axis=1)]
+                assert len(mine) > 100, (view, centre)
+                mid = mine.mean(axis=0)
+                np.testing.assert_allclose(mid, centre[[right, up]], rtol=0, atol=pixel)
+                _, vectors = np.linalg.eigh((mine - mid).T @ (mine - mid))
+                drawn = vectors[:, -1]  # the long direction of the drawn rod
+                projected = u[[right, up]]
+                p = np.linalg.norm(projected)
+                assert abs(drawn @ projected) / p > 0.999, (view, centre, drawn, projected)
+                # a tilted cylinder's outline: L |p| along its projection plus the caps
+                extent = np.ptp((mine - mid) @ drawn)
+                expected = length * p + 2 * radius * np.sqrt(1 - p * p)
+                np.testing.assert_allclose(extent, expected, rtol=0, atol=2 * pixel)
+    finally:
+        pipeline.remove_from_scene()
 
 
 def test_ovito_render_example_draws_the_needles(needle_run, tmp_path):
@@ -223,15 +322,21 @@ def test_ovito_render_example_draws_the_needles(needle_run, tmp_path):
     import importlib.util
     from pathlib import Path
 
+    from matplotlib.image import imread
+
     script = Path(__file__).parent.parent / "examples" / "render_ovito.py"
     spec = importlib.util.spec_from_file_location("render_ovito", script)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    out = module.render(needle_run, frame=-1, out=tmp_path / "needles.png", size=(160, 160),
-                        radius=0.05)
-    from matplotlib.image import imread
-
-    image = imread(out)
-    assert image.shape[:2] == (160, 160)
-    # white background with coloured cylinders and the grey cell drawn on it
-    assert 0.01 < np.mean(np.any(image[..., :3] < 0.9, axis=-1)) < 0.9
+    for color in ("axis", "speed"):
+        out = _render_or_skip(module.render, needle_run, frame=-1,
+                              out=tmp_path / f"needles_{color}.png", size=(200, 200),
+                              radius=0.05, color=color)
+        image = imread(out)[..., :3]
+        assert image.shape[:2] == (200, 200)
+        # white background with coloured cylinders, the grey cell and a label on it
+        drawn = np.any(image < 0.9, axis=-1)
+        assert 0.02 < drawn.mean() < 0.9
+        # not blank and not one flat colour: the needles take many colours
+        colours = np.unique(np.round(image[drawn] * 8), axis=0)
+        assert len(colours) > 20, color
