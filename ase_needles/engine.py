@@ -39,7 +39,8 @@ Book = namedtuple(
     [
         "box", "ncell", "cell_size", "cell", "head", "nxt", "prv",
         "ev_time", "ev_kind", "ev_partner", "ev_pcount", "cross_time", "cross_dir",
-        "coll_count", "tlast", "last_partner", "tree", "counters", "params", "now",
+        "coll_count", "tlast", "last_partner", "last_side", "tree", "counters", "params",
+        "now",
     ],
 )
 
@@ -94,7 +95,8 @@ def pair_time(p, bk, i, j, shift, now, horizon):
 
 
 def collide(p, bk, i, j, restitution):
-    """Apply the collision rule to ``i`` and ``j`` (both at the contact time)."""
+    """Apply the collision rule to ``i`` and ``j`` (both at the contact time); return the
+    energy lost and the normal relative velocity ``V . n`` before it."""
 
 
 def _move_needle(p, i, t):
@@ -145,16 +147,17 @@ def _pair_time_needles(p, bk, i, j, shift, now, horizon):
         r_c = axpy(tau_c, v, r)
         if dot(r_c, r_c) < 4.0 * reach * reach:
             # the pair's last collision was with each other, in this image (any other
-            # image was at least box - reach >= 2 reach away then): f left zero with
-            # slope f' and cannot return to zero within 2|f'|/F2; start half-way so
-            # round-off in the sign of f at the contact cannot make the search re-find
-            # the collision just processed
-            slope, f2max = nk.contact_slope_bound(
+            # image was at least box - reach >= 2 reach away then): search from where it
+            # has cleared the contact, or touch again at once if it is not parting
+            start = nk.separation_start(
                 r_c, v, nk.rotate_axis(ui, wi, tau_c), wi,
-                nk.rotate_axis(uj, wj, tau_c), wj, p.length[i], p.length[j])
-            if f2max == 0.0:
+                nk.rotate_axis(uj, wj, tau_c), wj, p.length[i], p.length[j],
+                bk.last_side[i])
+            if start < 0.0:
+                return max(now, now + tau_c), False
+            if start == np.inf:
                 return np.inf, False  # no rotation: f is linear, moves away for ever
-            tau_start = max(0.0, tau_c + slope / f2max)
+            tau_start = max(0.0, tau_c + start)
     tau, status = nk.contact_time(r, v, ui, wi, uj, wj, p.length[i], p.length[j],
                                   tau_start, horizon - now, bk.params[P_GRAZE])
     bk.counters[C_SEARCH_FAIL] += status
@@ -198,7 +201,7 @@ def _collide_needles(p, bk, i, j, restitution):
     store(p.vel, j, v2)
     store(p.angular_velocity, i, w1)
     store(p.angular_velocity, j, w2)
-    return 0.5 * (1.0 - restitution * restitution) * vn * vn / eff
+    return 0.5 * (1.0 - restitution * restitution) * vn * vn / eff, vn
 
 
 def _collide_spheres(p, bk, i, j, restitution):
@@ -207,7 +210,7 @@ def _collide_spheres(p, bk, i, j, restitution):
                                          p.mass[j], restitution)
     store(p.vel, i, axpy(a / p.mass[i], n, row(p.vel, i)))
     store(p.vel, j, axpy(-a / p.mass[j], n, row(p.vel, j)))
-    return 0.5 * (1.0 - restitution * restitution) * vn * vn / eff
+    return 0.5 * (1.0 - restitution * restitution) * vn * vn / eff, vn
 
 
 @overload(collide, jit_options={"cache": True}, inline="always")
@@ -463,7 +466,13 @@ def advance(p, bk, t_stop, collision_stop, max_events):
             if t - bk.tlast[i] < t_c or t - bk.tlast[j] < t_c:
                 e = 1.0  # TC model: a collision this soon after the last one is elastic
                 ctr[C_TC_ELASTIC] += 1
-            bk.params[P_ENERGY] -= collide(p, bk, i, j, e)
+            loss, vn = collide(p, bk, i, j, e)
+            bk.params[P_ENERGY] -= loss
+            # the side of f = r_ij . (u_i x u_j) (symmetric in i, j) the pair came from:
+            # f' = |u_i x u_j| V.n at the contact, negative on the way in from f > 0
+            side = 1.0 if vn <= 0.0 else -1.0
+            bk.last_side[i] = side
+            bk.last_side[j] = side
             bk.coll_count[i] += 1
             bk.coll_count[j] += 1
             bk.tlast[i] = t
@@ -544,6 +553,7 @@ class EventEngine:
             coll_count=np.zeros(n, np.int64),
             tlast=np.full(n, -np.inf),
             last_partner=np.full(n, -1, np.int64),
+            last_side=np.zeros(n),
             tree=np.zeros(2 * leaves, np.int64),
             counters=np.zeros(N_COUNTERS, np.int64),
             params=np.array([restitution, collision_time, graze, 0.0, 0.0],

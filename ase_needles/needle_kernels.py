@@ -33,6 +33,9 @@ CA_STEPS = 16
 CA_SWITCH = 0.05
 #: largest distance of the lines, relative to the mean half-length, at a contact
 MEET_TOLERANCE = 1e-9
+#: normal speeds below this fraction of the largest relative speed of material points
+#: count as round-off (a pair that has just collided at e = 0 is not moving apart)
+SEPARATION = 1e-12
 
 
 @njit(cache=True)
@@ -353,14 +356,47 @@ def contact_time(r, v, u1, om1, u2, om2, length1, length2, tau_start, tau_end, g
 
 
 @njit(cache=True)
-def contact_slope_bound(r, v, u1, om1, u2, om2, length1, length2):
-    """``(|f'|, F2)`` at ``tau = 0``: after a collision the next root is ``2|f'|/F2`` away."""
+def separation_start(r, v, u1, om1, u2, om2, length1, length2, side):
+    """Where to start the search for the next contact of a pair that has just collided.
+
+    ``r, v, u1, om1, u2, om2`` are the pair's state at the contact (``tau = 0``), just
+    after the collision, and ``side`` the sign of ``f`` on the side it came from. Returns
+    ``inf`` (a pair without rotation never returns: ``f`` is linear), a positive time (no
+    contact before it), or ``-1`` if the pair is not moving apart: the contact persists.
+
+    - Moving apart (``side f' > 0`` beyond round-off): ``f`` cannot return to zero within
+      ``2 |f'| / F2``; the search starts half-way, so that round-off in the sign of ``f``
+      at the contact cannot make it re-find the collision just processed.
+    - Not moving apart at any resolvable rate (``e = 0``, or the end of a chatter whose
+      gaps shrink by ``e``): ``f''`` decides. Rotation pressing the rods together
+      (``side f'' <= 0``) is a contact that persists, which hard-core dynamics cannot
+      represent: the engine collides the pair again at once, and the run's collapse guard
+      stops it. Otherwise the rods part as ``f''`` tau^2 / 2 and the search starts once
+      that is clear of round-off. (Taking the side from the sign of ``f`` here, which is
+      round-off, let pairs pressed together pass through each other.)
+    """
     p1, w1 = rotation_frame(u1, om1)
     p2, w2 = rotation_frame(u2, om2)
-    _, fp = _contact_function(0.0, r, v, u1, p1, w1, u2, p2, w2)
     wsum = w1 + w2
     reach = 0.5 * (length1 + length2)
-    return abs(fp), 2.0 * norm(v) * wsum + reach * wsum * wsum
+    speed = norm(v)
+    f2max = 2.0 * speed * wsum + reach * wsum * wsum
+    if f2max == 0.0:
+        return np.inf
+    _, fp = _contact_function(0.0, r, v, u1, p1, w1, u2, p2, w2)
+    nn = norm(line_normal(u1, u2))
+    resolvable = SEPARATION * nn * (speed + reach * wsum)
+    if side * fp > resolvable:
+        return abs(fp) / f2max
+    # f'' = 2 v . n' + r . n'' with n = u1 x u2, u' = w (p cos - u sin), u'' = -w^2 u
+    d1 = scale(w1, p1)
+    d2 = scale(w2, p2)
+    n1 = add(cross(d1, u2), cross(u1, d2))
+    n2 = axpy(-(w1 * w1 + w2 * w2), cross(u1, u2), scale(2.0, cross(d1, d2)))
+    fpp = 2.0 * dot(v, n1) + dot(r, n2)
+    if not side * fpp > resolvable * wsum:
+        return -1.0
+    return math.sqrt(2.0 * SEPARATION * reach * nn / abs(fpp))
 
 
 @njit(cache=True)

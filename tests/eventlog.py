@@ -23,6 +23,8 @@ than ``R`` is the only way to touch, and the box holds at least ``3 R`` (the eng
 refuses less), so only the 27 images around the minimum image need looking at.
 """
 
+import math
+
 import numpy as np
 
 from ase_needles import engine as eng
@@ -289,12 +291,13 @@ def pass_throughs(log, pairs=None, batch=400_000):
     collisions of a pair after which it is on the other side, ``(i, j, time)``; and the
     work done, so a test can show it was not vacuous: ``intervals`` (pair stretches of
     free flight), ``windows`` (stretches of them within reach), ``samples``, ``roots``
-    (sign changes of ``g`` examined) and ``bounces`` (collisions of pairs checked)."""
+    (sign changes of ``g`` examined), ``grazes`` (of them, dips through zero between two
+    samples of one sign) and ``bounces`` (collisions of pairs checked)."""
     pairs = candidate_pairs(log) if pairs is None else pairs
     seg = _Segments(log)
     iv = _pair_intervals(log, seg, pairs)
     out = dict(crossed=[], unbounced=[], intervals=len(iv["ta"]), windows=0, samples=0,
-               roots=0, bounces=int(np.sum(iv["hit_b"])))
+               roots=0, grazes=0, bounces=int(np.sum(iv["hit_b"])))
     after, before = {}, {}
     for start in range(0, len(iv["ta"]), batch):
         part = {key: val[start:start + batch] for key, val in iv.items()}
@@ -417,10 +420,36 @@ def _check_windows(log, iv, k, flight, lo, hi, m, at_a, at_b, dur, reach, out, a
     a, b = nz[:-1], nz[1:]
     flip = (w[a] == w[b]) & (sig[a] != sig[b])
     a, b = a[flip], b[flip]
-    out["roots"] += len(a)
-    if len(a) == 0:
+    wa, t_lo, t_hi, side = w[a], tau[a], tau[b], sig[a]
+    # grazes: |g| smallest at a sample between two of the same sign may dip through zero
+    # between them (two close roots); the minimum of sign * g there is found by golden
+    # section and, if below zero, its first root is examined like the others
+    c = nz[1:-1]
+    left, right = nz[:-2], nz[2:]
+    mins = ((w[left] == w[c]) & (w[right] == w[c]) & (sig[left] == sig[c])
+            & (sig[right] == sig[c]) & (np.abs(g[c]) <= np.abs(g[left]))
+            & (np.abs(g[c]) <= np.abs(g[right])))
+    if np.any(mins):
+        c, left, right = c[mins], left[mins], right[mins]
+        lo_t, hi_t, sd, wc = tau[left], tau[right], sig[c], w[c]
+        ratio = 0.5 * (math.sqrt(5.0) - 1.0)
+        for _ in range(80):
+            x1 = hi_t - ratio * (hi_t - lo_t)
+            x2 = lo_t + ratio * (hi_t - lo_t)
+            lower = sd * flight.at(wc, x1) < sd * flight.at(wc, x2)
+            hi_t = np.where(lower, x2, hi_t)
+            lo_t = np.where(lower, lo_t, x1)
+        t_min = 0.5 * (lo_t + hi_t)
+        dips = sd * flight.at(wc, t_min) < -NOISE * reach[wc]
+        out["grazes"] += int(np.sum(dips))
+        wa = np.concatenate([wa, wc[dips]])
+        t_lo = np.concatenate([t_lo, tau[left][dips]])
+        t_hi = np.concatenate([t_hi, t_min[dips]])
+        side = np.concatenate([side, sd[dips]])
+    out["roots"] += len(wa)
+    if len(wa) == 0:
         return
-    wa, t_lo, t_hi, side = w[a], tau[a].copy(), tau[b].copy(), sig[a]
+    t_lo, t_hi = t_lo.copy(), t_hi.copy()
     half1 = 0.5 * log.length[iv["i"][k[wa]]]
     half2 = 0.5 * log.length[iv["j"][k[wa]]]
     # bisection to 1e-8 of the sample spacing; roots then beyond 1.01 L/2 on either rod

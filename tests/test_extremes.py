@@ -233,3 +233,319 @@ def test_spinning_needle_a_million_times_faster_than_it_moves():
     assert enter <= log.times[0] <= enter + 2 * math.pi / 1e6
     assert dyn.engine.counters()["search_failures"] >= 1  # it did resume
     assert_bounded_events(dyn.engine, log)
+
+
+def first_contact(atoms, t_end):
+    """The first time the pair of ``atoms`` would pass through each other in free flight,
+    found by the checker alone (no engine): the reference contact time."""
+    dyn = dynamics(atoms)
+    log = el.record(dyn.engine, 0)
+    crossed = el.pass_throughs(el.free_flight(log, t_end))["crossed"]
+    return min(t for _, _, t in crossed) if crossed else None
+
+
+def test_slowly_turning_needle_a_million_times_slower_than_it_moves():
+    """The reverse: needle 2 falls at speed 1 onto needle 1, which turns at 1e-6 (its
+    tips at 5e-7): the contact is at the free-flight crossing found by the checker,
+    within 1e-12, a hair away from the non-rotating 1.4."""
+    scene = dict(r1=(0, 0, 0), r2=(0.1, -0.2, 0.7), u1=X, u2=Y, v2=(0.03, 0.01, -0.5),
+                 w1=(0, 1e-6, 0))
+    want = first_contact(needle_pair(**scene), 3.0)
+    assert want == pytest.approx(1.4, rel=1e-6) and want != 1.4
+    log, _, _ = checked_run(needle_pair(**scene), 5, t_end=3.0)
+    assert log.times[0] == pytest.approx(want, rel=1e-12)
+
+
+# ---------------------------------------------------------------------------------------
+# tips and grazing contacts
+
+TIP_OFF = 1e-12
+
+
+@pytest.mark.parametrize("a,b,hit", [
+    (0.5 * (1 - TIP_OFF), 0.0, True), (-0.5 * (1 - TIP_OFF), 0.0, True),
+    (0.5 * (1 + TIP_OFF), 0.0, False), (0.0, 0.5 * (1 - TIP_OFF), True),
+    (0.0, -0.5 * (1 + TIP_OFF), False),
+    # tip on tip
+    (0.5 * (1 - TIP_OFF), 0.5 * (1 - TIP_OFF), True),
+    (-0.5 * (1 - TIP_OFF), 0.5 * (1 - TIP_OFF), True),
+    (0.5, -0.5, True),  # exactly at both tips (exact in binary): the ends belong to the rods
+    (0.5 * (1 + TIP_OFF), 0.5 * (1 - TIP_OFF), False),
+    (0.5 * (1 - TIP_OFF), -0.5 * (1 + TIP_OFF), False),
+])
+def test_tip_contacts(a, b, hit):
+    """Needle 2 (along y) falls onto needle 1 (along x); their lines meet at s1 = a on
+    needle 1 and s2 = -b on needle 2 at t = 0.4: within 1e-12 of a tip it is a contact
+    (e = 0.7, then they part), 1e-12 beyond one it is not, and either way nothing passes
+    through the rods."""
+    scene = dict(r1=(0, 0, 0), r2=(a, b, 0.4), u1=X, u2=Y, v2=(0, 0, -1.0))
+    log, _, dyn = checked_run(needle_pair(**scene), 5, t_end=2.0, restitution=0.7)
+    if hit:
+        assert log.times[0] == pytest.approx(0.4, rel=1e-12)
+        assert len(log.times) == 1
+        # V'.n = -e V.n at the contact: needle 2's tip point rises at 0.7 relative
+        p = dyn.engine.particles
+        vc = (p.vel[1] - p.vel[0] + (-b) * np.cross(p.angular_velocity[1], Y)
+              - a * np.cross(p.angular_velocity[0], X))
+        assert vc[2] == pytest.approx(0.7, rel=1e-12)
+    else:
+        assert log.times == []
+
+
+@pytest.mark.parametrize("b,hit", [(0.5 * (1 - TIP_OFF), True), (0.5 * (1 + TIP_OFF), False),
+                                   (0.5, True)])
+def test_rotating_tip_contacts(b, hit):
+    """Needle 1 turning about z at w = 3 sweeps its tip into needle 2 (along z through
+    (0, b, 0)): contact at w t = pi/2 with s1 = b."""
+    scene = dict(r1=(0, 0, 0), r2=(0, b, 0), u1=X, u2=Z, w1=(0, 0, 3.0))
+    log, _, _ = checked_run(needle_pair(**scene), 5, t_end=2.0)
+    if hit:
+        assert log.times[0] == pytest.approx(0.5 * math.pi / 3.0, rel=1e-12)
+    else:
+        assert log.times == []
+
+
+def grazing_scene(depth):
+    """Needle 1 along x turning about z at w = 1; needle 2 along z through (x2(t), b, 0),
+    x2 = x0 + vx t. Then f = b cos t - x2 sin t, and with vx = -b / sin^2(theta) and
+    x0 = b cot(theta) - vx theta, f and f' vanish together at t = theta: needle 1's line
+    just touches needle 2 at s1 = b / sin(theta) = 0.23, s2 = 0 (f > 0 around it). Moving
+    needle 2 by depth / sin(theta) along x dips f to about -depth there: two contacts
+    about 2 sqrt(depth / f''(theta)/2) apart, a grazing one; depth < 0 misses."""
+    b, theta = 0.2, math.pi / 3
+    vx = -b / math.sin(theta) ** 2
+    x0 = b / math.tan(theta) - vx * theta + depth / math.sin(theta)
+    return dict(r1=(0, 0, 0), r2=(x0, b, 0), u1=X, u2=Z, w1=(0, 0, 1.0), v2=(vx, 0, 0))
+
+
+def _grazing_f(t, scene):
+    """f = b cos t - x2(t) sin t of ``grazing_scene`` (w = 1), written out."""
+    x0, b, _ = scene["r2"]
+    return b * math.cos(t) - (x0 + scene["v2"][0] * t) * math.sin(t)
+
+
+def _first_root_near(scene, t_star, half_width):
+    """First root of f in [t_star - half_width, t_star + half_width], by golden section
+    for the minimum and bisection below it (NumPy-free scalar arithmetic); None if f
+    stays positive."""
+    lo, hi = t_star - half_width, t_star + half_width
+    ratio = 0.5 * (math.sqrt(5.0) - 1.0)
+    a, b = lo, hi
+    for _ in range(200):
+        x1, x2 = b - ratio * (b - a), a + ratio * (b - a)
+        if _grazing_f(x1, scene) < _grazing_f(x2, scene):
+            b = x2
+        else:
+            a = x1
+    t_min = 0.5 * (a + b)
+    if _grazing_f(t_min, scene) >= 0:
+        return None
+    a, b = lo, t_min
+    assert _grazing_f(a, scene) > 0
+    for _ in range(200):
+        mid = 0.5 * (a + b)
+        if _grazing_f(mid, scene) > 0:
+            a = mid
+        else:
+            b = mid
+    return a
+
+
+@pytest.mark.parametrize("depth", [1e-2, 1e-5, 1e-8, 1e-11, 1e-14, -1e-12, -1e-6])
+def test_grazing_contact_near_a_double_root(depth):
+    """A grazing contact (two roots of f about 2 sqrt(depth / f'') apart; depth 1e-2 down
+    to 1e-14 of L) is found at its first root, computed here from f written out; a near
+    miss (negative depth) is no contact there, and the first collision is the next real
+    crossing, which the checker finds in free flight. The search's smallest step (graze
+    = 1e-9) only lets contacts shallower than ~1e-18 L pass. The checker itself resolves
+    dips of 1e-12 L (its noise floor) and deeper."""
+    scene = grazing_scene(depth)
+    t_star = math.pi / 3
+    want = _first_root_near(scene, t_star, 0.3)
+    log, _, _ = checked_run(needle_pair(**scene), 5, t_end=3.0)
+    ghost = first_contact(needle_pair(**scene), 3.0)
+    if depth > 0:
+        assert want is not None and abs(want - t_star) < 10 * math.sqrt(depth)
+        assert log.times[0] == pytest.approx(want, rel=1e-9)
+        if depth >= 1e-11:
+            assert ghost == pytest.approx(want, rel=1e-9)
+    else:
+        assert want is None
+        assert log.times[0] > t_star + 0.5
+        assert log.times[0] == pytest.approx(ghost, rel=1e-9)
+
+
+@pytest.mark.parametrize("slope", [1e-3, 1e-6, 1e-9, 1e-12, 1e-15])
+def test_tangent_approach(slope):
+    """Needle 2 (along y) slides along needle 1 (along x) at speed 1, sinking at slope
+    1e-3 to 1e-15 of it: contact when the gap 0.4 slope closes, at t = 0.4, s1 = -0.1;
+    the impulse is tiny but the normal velocity still reverses (e = 1)."""
+    scene = dict(r1=(0, 0, 0), r2=(0.3, 0, 0.4 * slope), u1=X, u2=Y, v2=(-1.0, 0, -slope))
+    atoms = needle_pair(**scene)
+    # the gap as stored (coordinates near 2 hold it to 4e-16: at slope 1e-15 it is an ulp,
+    # and the contact comes when that closes)
+    gap = atoms.positions[1, 2] - atoms.positions[0, 2]
+    assert gap == pytest.approx(0.4 * slope, rel=0.2)
+    log, _, dyn = checked_run(atoms, 5, t_end=1.0)
+    # every lazy move of needle 2 (at its cell crossings) rounds z to an ulp, 4.4e-16, so
+    # the gap, and the time, are known to about that over the slope; at 1e-15 that is
+    # the whole gap and only the collision and its bounce are checked
+    assert len(log.times) == 1
+    if slope >= 1e-12:
+        ulp = np.spacing(4.0)
+        assert log.times[0] == pytest.approx(gap / slope, rel=1e-12, abs=8 * ulp / slope)
+    p = dyn.engine.particles
+    s1 = 0.3 - log.times[0]
+    vc = p.vel[1] - p.vel[0] - s1 * np.cross(p.angular_velocity[0], X)
+    assert vc[2] == pytest.approx(slope, rel=1e-9)
+
+
+# ---------------------------------------------------------------------------------------
+# restitution
+
+
+def _collapse_budget(monkeypatch):
+    """Check for collapse every 20,000 events instead of 500,000 (the guard is then hit
+    within a second instead of about a minute; nothing else changes)."""
+    import ase_needles.dynamics
+
+    monkeypatch.setattr(ase_needles.dynamics, "EVENT_BUDGET", 20_000)
+
+
+@pytest.mark.parametrize("collision_time", [0.0, "adaptive", None])
+def test_totally_inelastic_needles_collapse_with_a_clear_error(monkeypatch, collision_time):
+    """e = 0: after a collision the contact points have no normal relative velocity, and
+    in about half of all contacts the rotation presses the rods on into each other
+    (measured: 1001 of 2000 random contacts); such a contact persists, which hard-core
+    dynamics cannot represent. The engine collides the pair again at once (the clock
+    stalls) and the run stops with the collapse guard's RuntimeError, with the TC model
+    or without it (an elastic collision cannot part a pair without normal velocity); the
+    default (TC off, switched on at a collapse) warns first. Before the engine knew which
+    side a pair came from, such pairs passed through each other: the record up to the
+    stall is checked for that."""
+    _collapse_budget(monkeypatch)
+    atoms = needle_gas(60, 60 / 27, seed=3)
+    log = el.record(dynamics(needle_gas(60, 60 / 27, seed=3), 0.0, collision_time).engine,
+                    2000, stop_on_stall=True)
+    assert log.stalled
+    res = el.pass_throughs(log)
+    assert res["crossed"] == [] and res["unbounced"] == []
+
+    dyn = dynamics(atoms, 0.0, collision_time)
+    with pytest.warns(RuntimeWarning) if collision_time is None else _no_warning():
+        with pytest.raises(RuntimeError, match="inelastic collapse"):
+            dyn.run(100)
+    assert atoms.info["time"] == dyn.get_time() < 100.0
+    for x in (atoms.positions, atoms.get_velocities(), atoms.arrays["angular_velocity"]):
+        assert np.all(np.isfinite(x))
+    assert dyn.statistics()["events"] <= 3 * 20_000  # stopped at the first checks
+
+
+class _no_warning:
+    def __enter__(self):
+        import warnings
+
+        self._w = warnings.catch_warnings()
+        self._w.__enter__()
+        warnings.simplefilter("error", RuntimeWarning)
+
+    def __exit__(self, *exc):
+        return self._w.__exit__(*exc)
+
+
+@pytest.mark.parametrize("collision_time,duration", [(0.0, 20.0), ("adaptive", 0.3)])
+def test_nearly_totally_inelastic_needles(monkeypatch, collision_time, duration):
+    """e = 0.01. Without the TC model, a pair that rotation presses together chatters,
+    the gaps shrinking a hundredfold per bounce, until its normal velocity is round-off
+    and it is a persisting contact as at e = 0: depending on the (chaotic) trajectory a
+    run collapses (stopped by the guard) or cools on (measured: this gas cools to
+    E/E0 = 0.002 by t = 20). With the TC model such pairs rattle elastically instead at
+    intervals of t_c, which keeps the clock going at the price of most collisions
+    (measured here: over 99% of them elastic, ~1.6e5 collisions per unit time; run for
+    0.3 only). Either way: no hang, no NaN, no pass-through (checked on up to 3000
+    recorded collisions), and a collision rate the guard allows."""
+    _collapse_budget(monkeypatch)
+    dyn = dynamics(needle_gas(60, 60 / 27, seed=3), 0.01, collision_time)
+    log = el.record(dyn.engine, 3000, stop_on_stall=True)
+    res = el.pass_throughs(log)
+    assert res["crossed"] == [] and res["unbounced"] == []
+    assert len(log.times) >= 200
+
+    atoms = needle_gas(60, 60 / 27, seed=3)
+    dyn = EventDrivenDynamics(atoms, 0.1, restitution=0.01, collision_time=collision_time,
+                              progress=False)
+    try:
+        dyn.run_until(duration)
+        assert dyn.get_time() == pytest.approx(duration)
+        completed = True
+    except RuntimeError as err:
+        assert "inelastic collapse" in str(err)
+        completed = False
+    assert np.all(np.isfinite(atoms.get_velocities()))
+    stats = dyn.statistics()
+    if completed:
+        rate = 2 * stats["collisions"] / len(atoms) / (dyn.get_time() / dyn._mean_free_time)
+        assert rate <= 1e4
+    if collision_time == "adaptive":
+        assert stats["tc_elastic"] > 0.5 * stats["collisions"]
+
+
+@pytest.mark.slow
+def test_elastic_needles_conserve_energy_over_a_million_collisions():
+    """e = 1, 10**6 collisions of 1000 needles (n L^3 = 0.4; about 90 s): the kinetic
+    energy, translational plus rotational, drifts by less than 1e-9 of itself (measured
+    ~1e-13; each collision conserves it to round-off, so the drift is a random walk of
+    ~1e-16 steps), momentum stays zero to round-off; the record of the last 300
+    collisions is checked for pass-throughs."""
+    atoms = needle_gas(1000, 0.4, seed=1)
+    dyn = dynamics(atoms)
+    p = dyn.engine.particles
+    e0 = energy(p)
+    drift = 0.0
+    for k in range(1, 11):
+        dyn.run_until(collisions=k * 100_000)
+        drift = max(drift, abs(energy(p) - e0) / e0)
+        for a in p:
+            assert np.all(np.isfinite(a))
+    print(f"\nrelative energy drift over {dyn.collisions} collisions: {drift:.3g}")
+    assert dyn.collisions == 10**6
+    assert drift <= 1e-9
+    momentum = (p.mass[:, None] * p.vel).sum(0)
+    assert np.abs(momentum).max() <= 1e-10 * np.abs(p.mass[:, None] * p.vel).sum()
+    log = el.record(dyn.engine, 300)
+    res = el.pass_throughs(log)
+    assert res["crossed"] == [] and res["unbounced"] == [] and res["bounces"] == 300
+
+
+# ---------------------------------------------------------------------------------------
+# mass distribution and rotation of a gas
+
+GASES = {"k=2 (dumbbell)": dict(k=2.0), "k=1000": dict(k=1000.0),
+         "no rotation at start": dict(rot_temperature=0.0),
+         # |w| L / |v| = sqrt(2 T_rot / I) / sqrt(3 T_tr / m) ~ 3e6 and ~3e-7
+         "rotation 1e6 times translation": dict(temperature=1e-12, rot_temperature=1.0),
+         "translation 1e6 times rotation": dict(rot_temperature=1e-12)}
+
+
+@pytest.mark.parametrize("restitution", [1.0, 0.8])
+@pytest.mark.parametrize("name", list(GASES))
+def test_gas_extremes(name, restitution):
+    """16 needles at n L^3 = 0.6 for 1500 collisions, every one checked: the mass
+    distribution at the dumbbell limit k = 2 and at k = 1000 (inertia 1/500 of a uniform
+    rod's: angular speeds ~60 |v|/L), no rotation at all at the start, and rotation
+    dominating translation a millionfold, and the reverse (the first collisions share
+    the energy out). With e = 1 the energy and momentum are conserved to round-off."""
+    atoms = needle_gas(16, 16 / 27, seed=4, **GASES[name])
+    dyn = dynamics(atoms, restitution)
+    p = dyn.engine.particles
+    e0, m0 = energy(p), (p.mass[:, None] * p.vel).sum(0)
+    log, res, dyn = checked_run(atoms, 1500, restitution=restitution)
+    assert len(log.times) == 1500
+    assert res["roots"] > 1000
+    p = dyn.engine.particles
+    if restitution == 1.0:
+        assert energy(p) == pytest.approx(e0, rel=1e-12)
+        scale = np.abs(p.mass[:, None] * p.vel).sum()
+        np.testing.assert_allclose((p.mass[:, None] * p.vel).sum(0), m0, atol=1e-13 * scale)
+    else:
+        assert energy(p) < e0
