@@ -411,7 +411,10 @@ def synchronise(p, bk, t):
         bk.ev_time[i] -= t
         bk.cross_time[i] -= t
         bk.tlast[i] -= t
-    bk.now[0] -= t
+    # the last processed event, on the new clock; synchronising to a time after it (a
+    # sample) makes that the reference, so that an interruption before the next event
+    # does not take the particles back to the last event, behind the sample
+    bk.now[0] = max(bk.now[0] - t, 0.0)
     bk.now[1] = t
 
 

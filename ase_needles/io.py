@@ -124,6 +124,12 @@ def format_frame(atoms):
 class ExtxyzWriter:
     """Appends frames to an extended-XYZ file, flushing (and syncing) each one.
 
+    Each frame goes to the file in one unbuffered write, so a run killed between frames
+    leaves whole frames only; killed during a write (a fatal signal can cut a long write
+    short) it leaves whole frames and a truncated last one, which ``read_trajectory`` and
+    ``last_frame`` leave out and which appending (a resumed run) first cuts off, so the
+    file is whole again for every reader.
+
     Parameters
     ----------
     filename : str or path
@@ -136,13 +142,18 @@ class ExtxyzWriter:
 
     def __init__(self, filename, append=False, fsync=False):
         self.filename = os.fspath(filename)
-        self._file = open(self.filename, "a" if append else "w")
+        if append and os.path.exists(self.filename):
+            _, end = complete_frames(self.filename)
+            if end < os.path.getsize(self.filename):
+                os.truncate(self.filename, end)
+        self._file = open(self.filename, "ab" if append else "wb", buffering=0)
         self._fsync = fsync
         self.frames = 0
 
     def write(self, atoms):
-        self._file.write(format_frame(atoms))
-        self._file.flush()
+        view = memoryview(format_frame(atoms).encode())
+        while len(view):
+            view = view[self._file.write(view):]
         if self._fsync:
             os.fsync(self._file.fileno())
         self.frames += 1
@@ -158,22 +169,88 @@ class ExtxyzWriter:
         self.close()
 
 
+def complete_frames(filename, block=1 << 20):
+    """Number of complete frames at the start of an extended-XYZ file and the byte offset
+    where they end.
+
+    A frame is complete when its header line gives a particle count ``n`` and the
+    ``n + 2`` lines of the frame all end with a newline (every line this module writes
+    does): a run stopped while writing leaves a truncated last frame, which is not
+    counted, and neither is anything after it.
+    """
+    count, end = 0, 0
+    with open(filename, "rb") as f:
+        while True:
+            f.seek(end)
+            head = f.readline()
+            if not head.endswith(b"\n"):
+                break
+            try:
+                n = int(head.split()[0])
+            except (ValueError, IndexError):
+                break
+            stop = _after_lines(f, n + 1, block)
+            if stop is None:
+                break
+            count, end = count + 1, stop
+    return count, end
+
+
+def _after_lines(f, lines, block):
+    """Offset just past the ``lines``-th newline from the current position, or None."""
+    position = f.tell()
+    while lines > 0:
+        chunk = f.read(block)
+        if not chunk:
+            return None
+        newline = np.flatnonzero(np.frombuffer(chunk, dtype=np.uint8) == 10)
+        if len(newline) >= lines:
+            return position + int(newline[lines - 1]) + 1
+        lines -= len(newline)
+        position += len(chunk)
+    return position
+
+
 def read_trajectory(filename, index=":"):
     """Frames of a trajectory written here, as ASE ``Atoms`` (``ase.io.read``).
 
-    The viewer columns (``VIEWER_ARRAYS``) are dropped, so the frames carry the state
-    only and no derived array can go stale when a run continues from one.
+    Only complete frames count (``complete_frames``): a truncated last frame, left by a
+    run killed while writing, is left out, and ``index`` counts the complete frames
+    (``-1`` is the last complete one). The viewer columns (``VIEWER_ARRAYS``) are
+    dropped, so the frames carry the state only and no derived array can go stale when a
+    run continues from one.
     """
     from ase.io import read
 
-    frames = read(filename, index=index, format="extxyz")
-    for atoms in frames if isinstance(frames, list) else [frames]:
+    count, end = complete_frames(filename)
+    if end == os.path.getsize(filename):
+        out = read(filename, index=index, format="extxyz")
+    else:
+        picked = range(count)[_parse_index(index) if isinstance(index, str) else index]
+        if isinstance(picked, range):
+            lo = min(picked, default=0)
+            block = (read(filename, index=slice(lo, max(picked) + 1), format="extxyz")
+                     if len(picked) else [])
+            out = [block[k - lo] for k in picked]
+        else:
+            out = read(filename, index=picked, format="extxyz")
+    for atoms in out if isinstance(out, list) else [out]:
         for name in VIEWER_ARRAYS:
             if name in atoms.arrays:
                 del atoms.arrays[name]
-    return frames
+    return out
+
+
+def _parse_index(text):
+    if ":" not in text:
+        return int(text)
+    parts = [int(x) if x.strip() else None for x in text.split(":")]
+    return slice(*parts)
 
 
 def last_frame(filename):
     """The last complete frame of a trajectory: the state to continue a run from."""
-    return read_trajectory(filename, index=-1)
+    count, _ = complete_frames(filename)
+    if count == 0:
+        raise ValueError(f"{os.fspath(filename)}: no complete frame")
+    return read_trajectory(filename, index=count - 1)

@@ -305,12 +305,15 @@ def scene_kind(atoms):
     masses = atoms.get_masses()
     _check_finite("masses", masses, (n,))
     if np.any(masses <= 0):
-        raise ValueError("masses must be positive")
+        i = int(np.argmax(masses <= 0))
+        raise ValueError(f"masses must be positive; particle {i} has mass = {float(masses[i])!r}")
     if has_sphere:
         d = atoms.arrays["diameter"]
         _check_finite("diameter", d, (n,))
         if np.any(d <= 0):
-            raise ValueError("diameter must be positive")
+            i = int(np.argmax(d <= 0))
+            raise ValueError(f"diameter must be positive; sphere {i} has diameter = "
+                             f"{float(d[i])!r}")
         _check_range(atoms, d.max())
         _check_sphere_overlaps(atoms)
         return "spheres"
@@ -321,12 +324,24 @@ def scene_kind(atoms):
     for name in ("length", "inertia"):
         _check_finite(name, atoms.arrays[name], (n,))
         if np.any(atoms.arrays[name] <= 0):
-            raise ValueError(f"{name} must be positive")
+            i = int(np.argmax(atoms.arrays[name] <= 0))
+            raise ValueError(f"{name} must be positive; needle {i} has {name} = "
+                             f"{float(atoms.arrays[name][i])!r}")
+    # k = m L^2 / (2 I) >= 2: no rod has more inertia than a dumbbell of its mass and length
+    k = masses * atoms.arrays["length"] ** 2 / (2.0 * atoms.arrays["inertia"])
+    bad = k < 2.0 * (1.0 - 1e-12)
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise ValueError(
+            "inertia must be at most m L^2 / 4 (k = m L^2 / (2 I) >= 2, a dumbbell, the "
+            f"physical limit); needle {i} has inertia = {float(atoms.arrays['inertia'][i])!r}, "
+            f"k = {float(k[i])!r}")
     norm = np.linalg.norm(axis, axis=1)
     bad = np.abs(norm - 1.0) > ORTHONORMAL_TOLERANCE
     if np.any(bad):
         i = int(np.argmax(bad))
-        raise ValueError(f"axis must hold unit vectors; needle {i} has |axis| = {norm[i]!r}")
+        raise ValueError(f"axis must hold unit vectors (to {ORTHONORMAL_TOLERANCE:g}); "
+                         f"needle {i} has |axis| = {float(norm[i])!r}")
     along = np.abs(np.sum(axis * omega, axis=1))
     scale = np.linalg.norm(omega, axis=1)
     bad = along > ORTHONORMAL_TOLERANCE * scale
@@ -334,7 +349,8 @@ def scene_kind(atoms):
         i = int(np.argmax(bad))
         raise ValueError(
             "angular_velocity must be perpendicular to axis (a thin rod has no spin about "
-            f"its own axis); needle {i} has angular_velocity . axis = {along[i]!r}")
+            f"its own axis; tolerance {ORTHONORMAL_TOLERANCE:g} of |angular_velocity|); "
+            f"needle {i} has angular_velocity . axis = {float(along[i])!r}")
     _check_range(atoms, atoms.arrays["length"].max())
     return "needles"
 
@@ -344,20 +360,21 @@ def _check_cell(atoms):
         raise ValueError(f"cell must be periodic in all three directions, got pbc={atoms.pbc}")
     cell = np.asarray(atoms.cell)
     if not np.all(np.isfinite(cell)):
-        raise ValueError("cell must be finite")
+        raise ValueError(f"cell must be finite, got {cell.tolist()}")
     if np.any(np.abs(cell - np.diag(np.diag(cell))) > 0):
         raise ValueError("cell must be orthorhombic (a diagonal matrix): skewed cells are "
-                         "not supported by the engine")
+                         f"not supported by the engine; got {cell.tolist()}")
     if np.any(np.diag(cell) <= 0):
-        raise ValueError(f"cell lengths must be positive, got {np.diag(cell)}")
+        raise ValueError(f"cell lengths must be positive, got {np.diag(cell).tolist()}")
 
 
 def _check_range(atoms, reach):
     lengths = np.diag(np.asarray(atoms.cell))
     if np.any(lengths < 3.0 * reach):
         raise ValueError(
-            f"cell lengths {lengths} must be at least 3 times the interaction range {reach} "
-            "(needle length or sphere diameter), so that linked cells can hold it")
+            f"cell lengths {lengths.tolist()} must be at least 3 times the interaction range "
+            f"{float(reach)!r} (needle length or sphere diameter), so that linked cells can "
+            "hold it")
 
 
 def _check_finite(name, value, shape):
@@ -365,7 +382,9 @@ def _check_finite(name, value, shape):
     if value.shape != shape:
         raise ValueError(f"{name} must have shape {shape}, got {value.shape}")
     if not np.all(np.isfinite(value)):
-        raise ValueError(f"{name} contains NaN or infinite values")
+        i = int(np.argmax(~np.isfinite(value).reshape(len(value), -1).all(axis=1)))
+        raise ValueError(f"{name} contains NaN or infinite values; particle {i} has "
+                         f"{name} = {value[i].tolist()!r}")
 
 
 def _check_sphere_overlaps(atoms, tolerance=1e-10):
@@ -383,9 +402,10 @@ def _check_sphere_overlaps(atoms, tolerance=1e-10):
     contact = 0.5 * (d[pairs[:, 0]] + d[pairs[:, 1]])
     bad = dist < contact * (1.0 - tolerance)
     if np.any(bad):
-        i, j = pairs[np.argmax(bad)]
+        k = int(np.argmax(bad))
+        i, j = pairs[k]
         raise ValueError(f"positions: spheres {i} and {j} overlap (distance "
-                         f"{dist[np.argmax(bad)]!r} < contact {contact[np.argmax(bad)]!r})")
+                         f"{float(dist[k])!r} < contact {float(contact[k])!r})")
 
 
 def _require_positive(name, value):

@@ -475,6 +475,23 @@ def _check_windows(log, iv, k, flight, lo, hi, m, at_a, at_b, dur, reach, out, a
                                float(iv["ta"][ki[q]] + t_lo[q])))
 
 
+def contacts(log):
+    """For every logged collision, from the pair's states at it: the distance of the
+    lines ``|g|`` over the contact distance, and the larger ``|s| / (L/2)`` of the two
+    rods, with the minimum image of the centres. A real contact has the first at
+    round-off and the second at most 1."""
+    if not log.times:
+        return np.zeros(0), np.zeros(0)
+    st = np.array(log.states)
+    pairs = np.array(log.pairs)
+    d = st[:, 0, 0:3] - st[:, 1, 0:3]
+    d -= log.box * np.round(d / log.box)
+    g, s1, s2 = geometry(d, st[:, 0, 6:9], st[:, 1, 6:9])
+    half1 = 0.5 * log.length[pairs[:, 0]]
+    half2 = 0.5 * log.length[pairs[:, 1]]
+    return np.abs(g) / (half1 + half2), np.maximum(np.abs(s1) / half1, np.abs(s2) / half2)
+
+
 def free_flight(log, t_end):
     """The same initial state with every collision left out: a log of no collisions."""
     ghost = Log.__new__(Log)

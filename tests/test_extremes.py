@@ -17,6 +17,7 @@ from twobody import needle_pair
 
 from ase_needles import EventDrivenDynamics, needle_gas
 from ase_needles import engine as eng
+from ase_needles.dynamics import mean_free_time
 
 X, Y, Z = (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)
 
@@ -49,8 +50,17 @@ def checked_run(atoms, collisions, t_end=np.inf, restitution=1.0, **kw):
     assert result["crossed"] == [], "a pair passed through another"
     assert result["unbounced"] == [], "a colliding pair did not bounce"
     assert result["bounces"] == len(log.times)
+    assert_real_contacts(log)
     assert_bounded_events(dyn.engine, log)
     return log, result, dyn
+
+
+def assert_real_contacts(log):
+    """Every collision the engine processed was a contact: the lines meet (distance at
+    round-off of the contact distance) inside both rods, in the minimum image."""
+    gap, reach = el.contacts(log)
+    assert np.all(gap <= 1e-9)
+    assert np.all(reach <= 1 + 1e-9)
 
 
 def energy(p):
@@ -549,3 +559,322 @@ def test_gas_extremes(name, restitution):
         np.testing.assert_allclose((p.mass[:, None] * p.vel).sum(0), m0, atol=1e-13 * scale)
     else:
         assert energy(p) < e0
+
+
+# ---------------------------------------------------------------------------------------
+# deep cooling
+#
+# How precision is kept: the engine's times are offsets from a clock reset at every
+# sample (and at every collision a run stops at), so the time variable never carries the
+# absolute time; positions are wrapped into the box at every cell crossing. Nothing else
+# has a scale: doubles are floating point, so velocities of 1e-8 (E/E0 = 1e-16) are held
+# to the same 16 digits as velocities of 1, and in the algebraic (Haff) stage the mean
+# free time grows like t itself, so a time offset within a sampling interval is resolved
+# to ~1e-15 of it however late. No rescaling is needed; the test shows that the dynamics
+# at E/E0 = 1e-16, 1e9 mean free times in, is that of the same state with the velocities
+# scaled back up by 2^26 (a power of two, so the scaling itself is exact): the same
+# collisions, the times scaled by 2^-26 to 1e-14, the positions identical bit for bit.
+
+
+def test_deep_cooling_to_1e_minus_16():
+    """64 needles at n L^3 = 0.5, e = 0.5, sampled at log-spaced times until the energy
+    is 1e-16 of its start: that takes ~17,000 collisions and 1.8e9 initial mean free times.
+    Every sample is finite, in the box and later than the one before; over the last four
+    decades of time E ~ t^-2 (Haff's law for needles: fitted exponent within 0.1 of -2,
+    E t^2 within a factor 1.5). Then the rescaling test above, with the 2000 collisions
+    on either side recorded and checked for pass-throughs."""
+    atoms = needle_gas(64, 0.5, seed=2)
+    tau0 = mean_free_time(atoms)
+    dyn = EventDrivenDynamics(atoms, tau0, restitution=0.5, progress=False)
+    box = np.diag(atoms.cell)
+    rows = []
+
+    def sample():
+        x = atoms.positions
+        assert np.all(np.isfinite(x)) and np.all(np.isfinite(atoms.get_velocities()))
+        assert np.all((x >= 0) & (x <= box))
+        rows.append((dyn.get_time() / tau0, dyn._energy_of_engine() / dyn.initial_energy))
+
+    dyn.attach(sample)
+    dyn.run_log(energy_ratio=1e-16, samples_per_decade=4)
+    t, e = np.array(rows).T
+    assert np.all(np.diff(t) > 0)
+    assert e[-1] < 1e-16 and t[-1] > 1e8
+    late = t > t[-1] / 1e4
+    assert late.sum() >= 16
+    slope = np.polyfit(np.log(t[late]), np.log(e[late]), 1)[0]
+    assert slope == pytest.approx(-2.0, abs=0.1)
+    et2 = e[late] * t[late] ** 2
+    assert et2.max() < 1.5 * et2.min()
+    stats = dyn.statistics()
+    assert stats["search_failures"] == 0 and stats["events"] < 10 * stats["collisions"]
+
+    scale = 2.0**26
+    fast = atoms.copy()
+    fast.set_momenta(atoms.get_momenta() * scale)
+    fast.arrays["angular_velocity"] = atoms.arrays["angular_velocity"] * scale
+    fast.info.update(time=0.0, collisions=0)
+    slow, quick = dynamics(atoms, 0.5), dynamics(fast, 0.5)
+    assert slow.engine.time > 1e8 * tau0
+    log_slow = el.record(slow.engine, 2000)
+    log_quick = el.record(quick.engine, 2000)
+    assert log_slow.pairs == log_quick.pairs
+    t_slow = np.array(log_slow.times) - log_slow.t0
+    np.testing.assert_allclose(t_slow, scale * np.array(log_quick.times), rtol=1e-14)
+    assert np.array_equal(slow.engine.particles.pos, quick.engine.particles.pos)
+    for log in (log_slow, log_quick):
+        res = el.pass_throughs(log)
+        assert res["crossed"] == [] and res["unbounced"] == [] and res["bounces"] == 2000
+        assert_real_contacts(log)
+
+
+# ---------------------------------------------------------------------------------------
+# density and box size
+
+
+def test_entangled_needles_at_n_L3_50():
+    """n L^3 = 50, the smallest box the engine takes (1350 needles in 3 L): 1000
+    collisions recorded and every pair within reach checked (about 240,000 pairs)."""
+    atoms = needle_gas(1350, 50.0, seed=1)
+    assert np.allclose(np.diag(atoms.cell), 3.0)
+    log, res, _ = checked_run(atoms, 1000, restitution=0.9)
+    assert res["intervals"] > 500_000 and res["roots"] > 1000
+
+
+@pytest.mark.parametrize("restitution", [1.0, 0.8])
+def test_two_needles(restitution):
+    """N = 2 in a 3 L box, meeting again and again through the periodic images: 500
+    collisions checked; at e = 1 energy and momentum conserved."""
+    atoms = needle_gas(2, 2 / 27, seed=7)
+    p0 = atoms.get_momenta().sum(0)
+    log, _, dyn = checked_run(atoms, 500, restitution=restitution)
+    assert len(log.times) == 500
+    p = dyn.engine.particles
+    np.testing.assert_allclose((p.mass[:, None] * p.vel).sum(0), p0, atol=1e-13)
+
+
+def test_one_needle_never_meets_itself():
+    """A single needle, moving and spinning fast, in a box of exactly 3 L: its periodic
+    images are at least 3 L away and it never collides, for 10**4 box crossings."""
+    atoms = needle_gas(1, 1 / 27, seed=3, rot_temperature=100.0)
+    dyn = dynamics(atoms)
+    speed = np.abs(dyn.engine.particles.vel).sum()
+    status = dyn.engine.advance(time=3e4 / speed, max_events=10**6)
+    assert status == eng.REACHED_TIME
+    c = dyn.engine.counters()
+    assert c["collisions"] == 0 and 1000 < c["crossings"] <= 10**5
+
+
+@pytest.mark.parametrize("box", [(3.0 * (1 + 1e-12),) * 3, (3.0 * (1 + 1e-12), 3.5, 4.25)])
+def test_box_barely_three_lengths(box):
+    """A cell barely larger than 3 L (the engine's three linked cells then cover the whole
+    box, each needle meeting every other once per search): 20 needles, 1000 collisions
+    checked; each is between two distinct needles, in the minimum image, at a real
+    contact. A box a hair smaller is refused (test_validation)."""
+    atoms = needle_gas(20, 20 / 27, seed=5)
+    atoms.set_cell(box, scale_atoms=True)
+    log, _, dyn = checked_run(atoms, 1000)
+    assert list(dyn.engine.book.ncell) == [int(b // 1.0) for b in box]
+    assert all(i != j for i, j in log.pairs)
+
+
+# ---------------------------------------------------------------------------------------
+# nothing lost: interrupted and killed runs, truncated trajectories, resuming
+
+STATE_ARRAYS = ("axis", "angular_velocity", "length", "inertia")
+
+
+def assert_same_state(a, b):
+    np.testing.assert_array_equal(a.positions, b.positions)
+    np.testing.assert_array_equal(a.get_momenta(), b.get_momenta())
+    for name in STATE_ARRAYS:
+        np.testing.assert_array_equal(a.arrays[name], b.arrays[name])
+    assert a.info["time"] == b.info["time"]
+    assert a.info["collisions"] == b.info["collisions"]
+
+
+def test_truncated_trajectory_keeps_every_complete_frame(tmp_path):
+    """A trajectory cut anywhere (inside a number, at a line end, inside the header of
+    the next frame, just before the final newline): every complete frame reads back
+    whole with ase.io.read (by index) and with read_trajectory, last_frame gives the
+    last complete one, and appending (a resumed run) first cuts off the broken frame,
+    after which ase.io.read reads the whole file again."""
+    from ase.io import read
+
+    from ase_needles import io
+
+    path = tmp_path / "run.extxyz"
+    atoms = needle_gas(40, 0.5, seed=3)
+    dyn = dynamics(atoms, 0.8, trajectory=path)
+    frames = []
+    dyn.attach(lambda: frames.append(atoms.copy()))
+    dyn.run(3)
+    dyn.close()
+    data = path.read_bytes()
+    starts = [0]
+    for _ in range(4):
+        starts.append(starts[-1] + sum(len(x) for x in
+                                       data[starts[-1]:].splitlines(True)[:42]))
+    assert starts[-1] == len(data)
+    last = starts[3]
+    cuts = {"final newline": len(data) - 1, "inside a number": len(data) - 7,
+            "at a line end": last + len(b"".join(data[last:].splitlines(True)[:20])),
+            "after the header": last + len(data[last:].splitlines(True)[0]),
+            "inside the header": last + 1, "at a frame end": last}
+    for what, cut in cuts.items():
+        broken = tmp_path / "cut.extxyz"
+        broken.write_bytes(data[:cut])
+        assert io.complete_frames(broken) == (3, last), what
+        back = io.read_trajectory(broken)
+        assert len(back) == 3, what
+        for k in range(3):
+            assert_same_state(back[k], frames[k])
+            assert_same_state(read(broken, index=k), frames[k])
+        assert_same_state(io.last_frame(broken), frames[2])
+        with io.ExtxyzWriter(broken, append=True) as w:
+            w.write(frames[3])
+        whole = read(broken, index=":")
+        assert len(whole) == 4, what
+        assert_same_state(whole[3], frames[3])
+
+
+_KILLED_RUN = """
+import sys
+from ase_needles import EventDrivenDynamics, needle_gas
+atoms = needle_gas(400, 0.5, seed=11)
+dyn = EventDrivenDynamics(atoms, 0.02, restitution=0.9, trajectory=sys.argv[1],
+                          progress=False)
+dyn.run(10**6)
+"""
+
+
+def test_killed_run_leaves_whole_frames_and_resumes(tmp_path):
+    """A process writing a trajectory is killed (SIGKILL) three times, after 5, 12 and 20
+    frames plus a few milliseconds (between or during writes): every complete frame
+    reads back whole with ase.io.read and read_trajectory, each a state of the run (times
+    k dt); a truncated last frame, if the kill came during a write, is left out. The run
+    then resumes from last_frame, appending, for 50 more samples (about one collision per
+    needle), and matches the uninterrupted run to round-off: not bitwise, since the
+    resumed engine predicts every event afresh from the frame where the uninterrupted one
+    kept its predictions, and the two differ in the last bits of the collision times;
+    the dynamics amplifies that (measured: positions agree to ~1e-13 of the box)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    from ase.io import read
+
+    from ase_needles import io
+
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(root)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]))
+    dt = 0.02
+    for run, (frames_before, delay) in enumerate([(5, 0.0), (12, 0.003), (20, 0.007)]):
+        path = tmp_path / f"killed{run}.extxyz"
+        proc = subprocess.Popen([sys.executable, "-c", _KILLED_RUN, str(path)], env=env)
+        try:
+            deadline = time.monotonic() + 120
+            while (not path.exists() or io.complete_frames(path)[0] < frames_before):
+                assert proc.poll() is None, "the run ended by itself"
+                assert time.monotonic() < deadline, "no frames written"
+                time.sleep(0.001)
+            time.sleep(delay)
+        finally:
+            proc.send_signal(signal.SIGKILL)
+            proc.wait()
+        count, end = io.complete_frames(path)
+        assert count >= frames_before
+        print(f"\nkilled after {count} frames, {path.stat().st_size - end} bytes of a "
+              "truncated frame after them")
+        back = io.read_trajectory(path)
+        assert len(back) == count
+        for k, frame in enumerate(back):
+            assert frame.info["time"] == pytest.approx(k * dt, abs=1e-12)
+            assert_same_state(read(path, index=k), frame)
+            for x in (frame.positions, frame.get_momenta(), frame.arrays["axis"]):
+                assert np.all(np.isfinite(x))
+        assert_same_state(io.last_frame(path), back[-1])
+
+    # resume the last of them and compare with the run never interrupted
+    resumed_from = io.last_frame(path)
+    k0 = count - 1
+    more = 50
+    dyn = EventDrivenDynamics(resumed_from, dt, restitution=0.9, trajectory=path,
+                              append_trajectory=True, progress=False)
+    dyn.run(more)
+    dyn.close()
+    whole = read(path, index=":")  # the broken tail, if any, is gone
+    assert len(whole) == k0 + 1 + more
+    assert whole[-1].info["time"] == pytest.approx((k0 + more) * dt, abs=1e-12)
+    reference = needle_gas(400, 0.5, seed=11)
+    ref = EventDrivenDynamics(reference, dt, restitution=0.9, progress=False)
+    ref.run(k0 + more)
+    got = whole[-1]
+    box = np.diag(reference.cell)
+    d = got.positions - reference.positions
+    d -= box * np.round(d / box)
+    dv = np.abs(got.get_velocities() - reference.get_velocities()).max()
+    print(f"\nresumed after {k0} samples, {more} more: max position difference "
+          f"{np.abs(d).max():.3g}, velocity {dv:.3g}, collisions {got.info['collisions']} "
+          f"vs {ref.collisions}")
+    assert got.info["collisions"] == ref.collisions
+    assert np.abs(d).max() <= 1e-9 * box.max()
+    assert dv <= 1e-9 * np.abs(reference.get_velocities()).max()
+
+
+def test_keyboard_interrupt_leaves_whole_frames(tmp_path, monkeypatch):
+    """Ctrl-C in the middle of a sample: the frames written so far read back whole, atoms
+    hold the state reached (not a frame), and the run goes on from there."""
+    from ase.io import read
+
+    import ase_needles.dynamics
+
+    monkeypatch.setattr(ase_needles.dynamics, "EVENT_BUDGET", 50)
+    path = tmp_path / "run.extxyz"
+    atoms = needle_gas(200, 0.5, seed=2)
+    dyn = EventDrivenDynamics(atoms, 0.5, restitution=0.9, trajectory=path, progress=False)
+    real = dyn.engine.advance
+    calls = {"n": 0}
+
+    def interrupted(*args, **kw):
+        status = real(*args, **kw)
+        calls["n"] += 1
+        if calls["n"] == 7:
+            raise KeyboardInterrupt  # arrives as the engine hands back to Python
+        return status
+
+    monkeypatch.setattr(dyn.engine, "advance", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        dyn.run(100)
+    frames = read(path, index=":")
+    assert 1 <= len(frames) and frames[-1].info["time"] < dyn.get_time()
+    assert [f.info["time"] for f in frames] == pytest.approx(
+        [0.5 * k for k in range(len(frames))])
+    t = dyn.get_time()
+    dyn.run(1)
+    assert dyn.get_time() == pytest.approx(t + 0.5)
+    dyn.close()
+    assert len(read(path, index=":")) == len(frames) + 1
+
+
+def test_interrupt_right_after_a_sample_keeps_the_sample(monkeypatch):
+    """Ctrl-C before the engine has processed an event past a sample: the state stays
+    at the sample. (It once went back to the sample's last event, behind the frame just
+    written.)"""
+    atoms = needle_gas(100, 0.5, seed=2)
+    dyn = EventDrivenDynamics(atoms, 0.5, restitution=0.9, progress=False)
+    dyn.run(2)
+    positions = atoms.positions.copy()
+
+    def interrupted(*args, **kw):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(dyn.engine, "advance", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        dyn.run(1)
+    assert dyn.get_time() == 1.0 and atoms.info["time"] == 1.0
+    np.testing.assert_array_equal(atoms.positions, positions)

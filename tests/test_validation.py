@@ -7,6 +7,7 @@ so the tolerances are 1e-12 relative (a few hundred flops on O(1) numbers) unles
 """
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -327,3 +328,131 @@ def test_needle_gas_is_reproducible():
 
 def test_package_exports():
     assert ase_needles.scene_kind is scene_kind
+
+
+# ---------------------------------------------------------------------------------------
+# issue 6: every bad input named with its value, before any work
+
+
+def _set_momenta(atoms, i, value):
+    p = atoms.get_momenta()
+    p[i] = value
+    atoms.set_momenta(p)
+
+
+def _set_masses(atoms, i, value):
+    m = atoms.get_masses()
+    m[i] = value
+    atoms.set_masses(m)
+
+
+def _set_array(name, i, value):
+    def change(atoms):
+        atoms.arrays[name][i] = value
+    return change
+
+
+NEEDLE_BAD = {
+    "zero axis": (_set_array("axis", 3, 0.0), r"axis", r"\|axis\| = 0\.0"),
+    "long axis": (_set_array("axis", 3, [0.0, 0.0, 1.0 + 2e-9]), r"axis",
+                  r"1\.000000002"),
+    "zero mass": (lambda a: _set_masses(a, 2, 0.0), r"mass", r"mass = (np\.float64\()?0\.0"),
+    "negative mass": (lambda a: _set_masses(a, 2, -1.5), r"mass", r"-1\.5"),
+    "zero length": (_set_array("length", 4, 0.0), r"length", r"length = (np\.float64\()?0\.0"),
+    "negative length": (_set_array("length", 4, -0.5), r"length", r"-0\.5"),
+    "negative inertia": (_set_array("inertia", 6, -0.25), r"inertia", r"-0\.25"),
+    "inertia beyond a dumbbell (k < 2)": (_set_array("inertia", 6, 0.3), r"inertia",
+                                          r"0\.3.*k = .*1\.66"),
+    "inf position": (lambda a: a.positions.__setitem__((1, 0), np.inf), r"positions",
+                     r"inf"),
+    "inf momentum": (lambda a: _set_momenta(a, 1, [0.0, -np.inf, 0.0]), r"momenta",
+                     r"-inf"),
+    "nan mass": (lambda a: _set_masses(a, 5, np.nan), r"masses", r"nan"),
+    "inf axis": (_set_array("axis", 0, [np.inf, 0.0, 0.0]), r"axis", r"inf"),
+    "nan angular velocity": (_set_array("angular_velocity", 7, np.nan), r"angular_velocity",
+                             r"nan"),
+    "inf angular velocity": (_set_array("angular_velocity", 7, [0.0, np.inf, 0.0]),
+                             r"angular_velocity", r"inf"),
+    "inf length": (_set_array("length", 8, np.inf), r"length", r"inf"),
+    "nan inertia": (_set_array("inertia", 9, np.nan), r"inertia", r"nan"),
+    "inf cell": (lambda a: a.set_cell([np.inf, 3.5, 3.5]), r"cell", r"inf"),
+    "zero cell": (lambda a: a.set_cell([0.0, 3.5, 3.5]), r"cell", r"0\.0, 3\.5"),
+    "skewed cell": (lambda a: a.set_cell([[3.5, 0, 0], [0.25, 3.5, 0], [0, 0, 3.5]]),
+                    r"orthorhombic", r"0\.25"),
+    "cell a hair under 3 L": (lambda a: a.set_cell([3.0 * (1 - 1e-12), 3.5, 3.5]),
+                              r"cell", r"2\.99999"),
+    "non-periodic": (lambda a: a.set_pbc((True, False, True)), r"periodic",
+                     r"True,? +False,? +True"),
+}
+
+
+@pytest.mark.parametrize("what", list(NEEDLE_BAD))
+def test_bad_needle_input_names_field_and_value(needles, tmp_path, what):
+    """Each bad input of issue 6 fed in: a ValueError whose message names the field and
+    shows the value, raised by the validator and by the dynamics before anything runs
+    (no engine is built and the trajectory file is not even created)."""
+    change, field, value = NEEDLE_BAD[what]
+    change(needles)
+    message = _message(needles)
+    assert re.search(field, message), message
+    assert re.search(value, message), message
+    path = tmp_path / "never.extxyz"
+    with pytest.raises(ValueError, match=field):
+        EventDrivenDynamics(needles, 0.1, restitution=0.9, trajectory=path)
+    assert not path.exists()
+
+
+def test_angular_velocity_tolerance_is_stated_and_holds(needles):
+    """Along the axis up to 1e-9 of |w| (ORTHONORMAL_TOLERANCE, stated in the message) is
+    round-off and accepted; beyond it refused."""
+    from ase_needles.scene import ORTHONORMAL_TOLERANCE
+
+    w, u = needles.arrays["angular_velocity"], needles.arrays["axis"]
+    base = w[5].copy()
+    w[5] = base + 0.5 * ORTHONORMAL_TOLERANCE * np.linalg.norm(base) * u[5]
+    assert scene_kind(needles) == "needles"
+    w[5] = base + 2.0 * ORTHONORMAL_TOLERANCE * np.linalg.norm(base) * u[5]
+    message = _message(needles)
+    assert "angular_velocity" in message and "1e-09" in message
+
+
+def test_dumbbell_inertia_is_accepted(needles):
+    """k = 2 exactly (I = m L^2 / 4, computed) is the limit, not beyond it."""
+    m, length = needles.get_masses(), needles.arrays["length"]
+    needles.arrays["inertia"][:] = m * length**2 / 4
+    assert scene_kind(needles) == "needles"
+
+
+SPHERE_BAD = {
+    "zero diameter": (_set_array("diameter", 0, 0.0), r"diameter",
+                      r"diameter = (np\.float64\()?0\.0"),
+    "negative diameter": (_set_array("diameter", 0, -1.0), r"diameter", r"-1\.0"),
+    "inf diameter": (_set_array("diameter", 3, np.inf), r"diameter", r"inf"),
+    "zero mass": (lambda a: _set_masses(a, 2, 0.0), r"mass", r"0\.0"),
+    "nan position": (lambda a: a.positions.__setitem__((1, 2), np.nan), r"positions",
+                     r"nan"),
+}
+
+
+@pytest.mark.parametrize("what", list(SPHERE_BAD))
+def test_bad_sphere_input_names_field_and_value(spheres, what):
+    change, field, value = SPHERE_BAD[what]
+    change(spheres)
+    message = _message(spheres)
+    assert re.search(field, message), message
+    assert re.search(value, message), message
+    with pytest.raises(ValueError, match=field):
+        EventDrivenDynamics(spheres, 0.1, restitution=0.9)
+
+
+@pytest.mark.parametrize("e", [-0.1, 1.1, math.nan, math.inf])
+def test_restitution_message_shows_the_value(needles, e):
+    with pytest.raises(ValueError, match="restitution") as info:
+        EventDrivenDynamics(needles, 0.1, restitution=e)
+    assert repr(e) in str(info.value)
+
+
+def test_missing_sphere_and_needle_arrays(spheres):
+    del spheres.arrays["diameter"]
+    message = _message(spheres)
+    assert "diameter" in message and "axis" in message
