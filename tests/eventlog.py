@@ -12,8 +12,9 @@ pair over every stretch in which neither of its needles collided:
   (``<= 0.1 / (|w1| + |w2|)``) and the approach (``<= 0.02 R / |v12|``, ``R`` the mean
   half-length);
 - a sign change of ``g = r12 . (u1 x u2) / |u1 x u2|``, the signed distance of the two
-  lines, whose root (bisected to round-off) lies inside both rods is a pass-through (a
-  needle went through the other without a collision);
+  lines, whose root (bisected to round-off; ``g`` must vanish there, which it does not
+  where the rods turn parallel and the normal flips) lies inside both rods is a
+  pass-through (a needle went through the other without a collision);
 - across each collision of the pair itself ``g`` must keep its sign (the pair bounced
   back), checked with samples at ``1e-9, 1e-6, 1e-3`` of the stretches on either side.
 
@@ -462,9 +463,12 @@ def _check_windows(log, iv, k, flight, lo, hi, m, at_a, at_b, dur, reach, out, a
             same = np.sign(flight.at(wa, mid)) == side
             t_lo = np.where(same, mid, t_lo)
             t_hi = np.where(same, t_hi, mid)
-        _, s1, s2 = flight.at(wa, t_lo, with_s=True)
+        g_lo, s1, s2 = flight.at(wa, t_lo, with_s=True)
         ratio = np.maximum(np.abs(s1) / half1, np.abs(s2) / half2)
         if final:
+            # g also changes sign, without passing zero, where the rods turn parallel
+            # (the normal u1 x u2 flips): a root must have the lines meet
+            ratio = np.where(np.abs(g_lo) <= 1e-9 * (half1 + half2), ratio, np.inf)
             break
         near = ~(ratio > 1.01)  # keeps nan (parallel) too
         wa, t_lo, t_hi, side, half1, half2 = (x[near] for x in (wa, t_lo, t_hi, side,
