@@ -39,14 +39,20 @@ MAX_SAMPLES = 40_000_000
 
 
 class Log:
-    """Initial state (``t0``; arrays ``pos, vel, axis, omega``), ``length`` and ``box``;
-    per collision ``times``, ``pairs`` and ``states`` (the pair's two rows ``(pos, vel,
-    axis, omega)`` after it); ``t_end``, the time the record ends; ``stalled``, whether it
-    ended because a collision did not advance the time."""
+    """Initial state (arrays ``pos, vel, axis, omega``) at ``t0 = 0``, ``length`` and
+    ``box``; per collision ``times``, ``pairs`` and ``states`` (the pair's two rows
+    ``(pos, vel, axis, omega)`` after it); ``t_end``, the time the record ends;
+    ``stalled``, whether it ended because a collision did not advance the time.
+
+    Times count from the start of the record (``start``, the engine's time then), summed
+    from the engine's own offsets with compensation: the engine's clock is a running
+    float sum, good to an ulp of the absolute time (1e-12 at t = 4000), too coarse to
+    place a collision relative to a free flight to round-off."""
 
     def __init__(self, engine):
         p = engine.particles
-        self.t0 = engine.time
+        self.start = engine.time
+        self.t0 = 0.0
         self.pos = p.pos.copy()
         self.vel = p.vel.copy()
         self.axis = p.axis.copy()
@@ -56,7 +62,7 @@ class Log:
         self.times = []
         self.pairs = []
         self.states = []
-        self.t_end = self.t0
+        self.t_end = 0.0
         self.stalled = False
 
 
@@ -65,7 +71,8 @@ def _row_state(p, i):
 
 
 def record(engine, collisions, t_end=np.inf, max_events=2_000_000, stop_on_stall=False):
-    """Run ``engine`` for up to ``collisions`` collisions (or to ``t_end``), one at a time.
+    """Run ``engine`` for up to ``collisions`` collisions (or to the engine time
+    ``t_end``), one at a time.
 
     Checks at every collision, independently of the engine's bookkeeping: every number
     finite, positions inside the box (to ``1e-12`` of it), and the collision strictly
@@ -76,9 +83,8 @@ def record(engine, collisions, t_end=np.inf, max_events=2_000_000, stop_on_stall
     """
     log = Log(engine)
     p = engine.particles
-    last = engine.time
+    elapsed, carry = 0.0, 0.0  # Neumaier's compensated sum of the engine's offsets
     target = engine.collisions
-    status = None
     for _ in range(collisions):
         target += 1
         status = engine.advance(time=t_end, collisions=target, max_events=max_events)
@@ -87,21 +93,24 @@ def record(engine, collisions, t_end=np.inf, max_events=2_000_000, stop_on_stall
             assert np.all(np.isfinite(a)), "non-finite state"
         lo, hi = -1e-12 * log.box, log.box * (1 + 1e-12)
         assert np.all((p.pos >= lo) & (p.pos <= hi)), "position outside the box"
+        step = float(engine.book.now[1])  # since the previous synchronisation
+        total = elapsed + step
+        carry += (elapsed - total) + step if abs(elapsed) >= abs(step) else \
+            (step - total) + elapsed
+        elapsed = total
         if status != eng.REACHED_COLLISIONS:
             break
         pair = np.nonzero(engine.book.tlast == 0.0)[0]
-        t = engine.time
-        if len(pair) != 2 or not t > last:
+        if len(pair) != 2 or not step > 0.0:
             if stop_on_stall:
                 log.stalled = True
                 break
-            raise AssertionError(f"collision {target} at t = {t!r} (previous {last!r}), "
+            raise AssertionError(f"collision {target} at {step!r} after the previous, "
                                  f"needles {pair} at that instant: the clock stalled")
-        last = t
-        log.times.append(t)
+        log.times.append(elapsed + carry)
         log.pairs.append((int(pair[0]), int(pair[1])))
         log.states.append(np.stack([_row_state(p, pair[0]), _row_state(p, pair[1])]))
-    log.t_end = last if log.stalled else engine.time
+    log.t_end = log.times[-1] if log.stalled and log.times else elapsed + carry
     return log
 
 

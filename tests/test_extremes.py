@@ -9,6 +9,7 @@ the collapse guard's ``RuntimeError`` instead of hanging.
 """
 
 import math
+import warnings
 
 import eventlog as el
 import numpy as np
@@ -442,25 +443,17 @@ def test_totally_inelastic_needles_collapse_with_a_clear_error(monkeypatch, coll
     assert res["crossed"] == [] and res["unbounced"] == []
 
     dyn = dynamics(atoms, 0.0, collision_time)
-    with pytest.warns(RuntimeWarning) if collision_time is None else _no_warning():
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         with pytest.raises(RuntimeError, match="inelastic collapse"):
             dyn.run(100)
+    switched = [w for w in caught if issubclass(w.category, RuntimeWarning)
+                and "TC model on" in str(w.message)]
+    assert len(switched) == (1 if collision_time is None else 0)
     assert atoms.info["time"] == dyn.get_time() < 100.0
     for x in (atoms.positions, atoms.get_velocities(), atoms.arrays["angular_velocity"]):
         assert np.all(np.isfinite(x))
     assert dyn.statistics()["events"] <= 3 * 20_000  # stopped at the first checks
-
-
-class _no_warning:
-    def __enter__(self):
-        import warnings
-
-        self._w = warnings.catch_warnings()
-        self._w.__enter__()
-        warnings.simplefilter("error", RuntimeWarning)
-
-    def __exit__(self, *exc):
-        return self._w.__exit__(*exc)
 
 
 @pytest.mark.parametrize("collision_time,duration", [(0.0, 20.0), ("adaptive", 0.3)])
