@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .vec import add, axpy, cross, dot, norm, scale, sub
+from .vec import JIT, add, axpy, cross, dot, norm, scale, sub
 
 #: Give up a single pair search after this many steps (counted as a search failure).
 MAX_SEARCH_STEPS = 100_000
@@ -38,7 +38,7 @@ MEET_TOLERANCE = 1e-9
 SEPARATION = 1e-12
 
 
-@njit(cache=True)
+@njit(**JIT)
 def rotation_frame(u, w):
     """``(p, |w|)`` with ``p = w/|w| x u``, so that ``u(t) = u cos(|w| t) + p sin(|w| t)``."""
     wn = norm(w)
@@ -47,7 +47,7 @@ def rotation_frame(u, w):
     return scale(1.0 / wn, cross(w, u)), wn
 
 
-@njit(cache=True)
+@njit(**JIT)
 def rotate_axis(u, w, dt):
     """Axis after free rotation for a time ``dt``, renormalised against drift."""
     p, wn = rotation_frame(u, w)
@@ -59,7 +59,7 @@ def rotate_axis(u, w, dt):
     return scale(1.0 / norm(x), x)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def line_normal(u1, u2):
     """``u1 x u2`` to full relative precision however close to parallel the axes are.
 
@@ -74,7 +74,7 @@ def line_normal(u1, u2):
     return cross(u1, add(u2, u1))
 
 
-@njit(cache=True)
+@njit(**JIT)
 def closest_points(r12, u1, u2):
     """Parameters ``s1, s2`` of the closest points of the lines through two rods.
 
@@ -92,7 +92,7 @@ def closest_points(r12, u1, u2):
     return -dot(r12, cross(u2, n)) / denom, dot(r12, cross(n, u1)) / denom
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _axes_at(tau, u1, p1, w1, u2, p2, w2):
     c1 = math.cos(w1 * tau)
     s1 = math.sin(w1 * tau)
@@ -105,7 +105,7 @@ def _axes_at(tau, u1, p1, w1, u2, p2, w2):
     return a, b, da, db
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _contact_function(tau, r, v, u1, p1, w1, u2, p2, w2):
     """``f`` and ``f'`` at time ``tau`` after the reference state of the pair."""
     a, b, da, db = _axes_at(tau, u1, p1, w1, u2, p2, w2)
@@ -116,7 +116,7 @@ def _contact_function(tau, r, v, u1, p1, w1, u2, p2, w2):
     return f, fp
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _valid_contact(tau, r, v, u1, p1, w1, u2, p2, w2, length1, length2):
     """Whether the lines meet inside both rods at ``tau`` (a root of ``f``).
 
@@ -136,7 +136,7 @@ def _valid_contact(tau, r, v, u1, p1, w1, u2, p2, w2, length1, length2):
     return abs(s1) <= 0.5 * length1 and abs(s2) <= 0.5 * length2
 
 
-@njit(cache=True)
+@njit(**JIT)
 def segment_distance(r12, u1, u2, half1, half2):
     """Distance between two rods (centres ``r12`` apart, unit axes, half-lengths).
 
@@ -157,12 +157,12 @@ def segment_distance(r12, u1, u2, half1, half2):
     return norm(sub(axpy(s, u1, r12), scale(t, u2)))
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _sign(x):
     return 1.0 if x >= 0.0 else -1.0
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _refine(lo, hi, x, side, r, v, u1, p1, w1, u2, p2, w2):
     """Root of ``f`` in ``[lo, hi]`` (``side*f(lo) >= 0 >= side*f(hi)``), starting at ``x``.
 
@@ -192,7 +192,7 @@ def _refine(lo, hi, x, side, r, v, u1, p1, w1, u2, p2, w2):
     return lo
 
 
-@njit(cache=True)
+@njit(**JIT)
 def window(r, v, reach):
     """Interval ``(tau_in, tau_out)`` where ``|r + v tau| <= reach``; empty as ``(inf, inf)``."""
     vv = dot(v, v)
@@ -216,7 +216,7 @@ def window(r, v, reach):
     return t_in, t_out
 
 
-@njit(cache=True)
+@njit(**JIT)
 def contact_time(r, v, u1, om1, u2, om2, length1, length2, tau_start, tau_end, graze):
     """Earliest contact of two free-flying needles in ``[tau_start, tau_end)``.
 
@@ -355,7 +355,7 @@ def contact_time(r, v, u1, om1, u2, om2, length1, length2, tau_start, tau_end, g
     return (t, 1) if t > lo else (np.inf, 1)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def separation_start(r, v, u1, om1, u2, om2, length1, length2, side):
     """Where to start the search for the next contact of a pair that has just collided.
 
@@ -399,7 +399,7 @@ def separation_start(r, v, u1, om1, u2, om2, length1, length2, side):
     return math.sqrt(2.0 * SEPARATION * reach * nn / abs(fpp))
 
 
-@njit(cache=True)
+@njit(**JIT)
 def collision_impulse(r12, v1, v2, u1, u2, om1, om2, mass1, mass2, inertia1, inertia2,
                       restitution):
     """Smooth-needle collision at contact (physics.md section 1).
@@ -420,7 +420,7 @@ def collision_impulse(r12, v1, v2, u1, u2, om1, om2, mass1, mass2, inertia1, ine
     return a, n, s1, s2, vn, eff
 
 
-@njit(cache=True)
+@njit(**JIT)
 def after_impulse(a, n, s1, s2, v1, v2, u1, u2, om1, om2, mass1, mass2, inertia1, inertia2):
     """Velocities and angular velocities ``(v1', v2', w1', w2')`` after the impulse."""
     j = scale(a, n)
