@@ -18,18 +18,21 @@ is then analysed through MDAnalysis (``ase_needles.mda``) with
 
 Writes ``<out>.extxyz`` and ``<out>.png``; prints a table.
 
-Wall time (2-core Xeon, one core used; the engine runs about 1,400 to 1,700 collisions
-per second at this density, where a cell of side ``L`` holds 12 needles):
+Measured, full scene (seed 1, ``docs/dense_shear_bands.png``): 6,000,000 collisions (600
+per needle) in 723 s, 8,300 collisions per second, TC-elastic 0; analysis of 31 frames
+through MDAnalysis 15 s. ``S`` rises from 0.052 to 3.0 (the paper: 0.05 to about 2.5);
+the density moment climbs to 4.7 times its start at 440 collisions per needle and falls
+back to 2.2 by 600 (the paper: up six-fold after 400, then down again); the flow field
+at 600 collisions per needle is two counter-moving shear bands along ``z``; ``<Q>`` stays
+between 0.01 and 0.04 against the velocity (no alignment). At the end ``t = 3.5e4`` and
+``T_tr = 1.4e-7`` (from 1).
 
-- ``--quick`` (``N = 2500``, box ``6 L``, same density) to 300 collisions per needle
-  (375,000 collisions): measured 277 s (1,350 collisions/s, the other core busy), plus
-  about 15 s of numba compilation on a first run, and 3 s of analysis. In this small box
-  the gas stays nearly homogeneous over these 300 collisions per needle (``S`` from 0.048
-  to about 0.07, the density moment at the level of an uncorrelated gas): the quick run
-  shows the analysis, not the shear bands;
-- the full scene to 600 collisions per needle is 6 million collisions: measured 1,500
-  collisions per second over its first 20 collisions per needle, so about 67 minutes
-  (estimated from that rate, not run to the end here).
+Wall time (2-core Xeon, one core used): the full scene 723 s, measured as above while
+another job used the other core; ``--quick`` (``N = 2500``, box ``6 L``, same density) to
+300 collisions per needle (375,000 collisions) 29 s (13,000 collisions per second),
+plus about 15 s of numba compilation on a first run. In that small box the gas stays
+nearly homogeneous over 300 collisions per needle (``S`` from 0.048 to about 0.07): the
+quick run shows the analysis, not the shear bands.
 
 Run:  python examples/dense_shear_bands.py [--quick] [--collisions 600] [--every 20]
       [--out dense]
