@@ -17,10 +17,10 @@ correlations) hold; in the algebraic stage its energy runs 3-6% above the curve 
 collisions kick a needle only perpendicular to its axis, so the velocity along the axis
 runs warmer (``T_par/T_perp`` = 1.03-1.06 measured) and the gas dissipates a little less.
 
-Wall time (2-core Xeon, one core used): full scene 1.17 million collisions in 165 s
-with other jobs sharing the cores (117 s on a quiet machine); ``--quick``
-(``N = 2000``, same density) about 25 s, plus about 15 s of numba compilation on the
-first run.
+Wall time (2-core Xeon, one core used, another job on the other): full scene 1.17
+million collisions in 48 s of engine time, 54 s in all; ``--quick`` (``N = 2000``, same
+density) 27 s, most of it writing the 42 MB trajectory, plus about 15 s of numba
+compilation on the first run.
 
 Run:  python examples/fig2_needle_cooling.py [--quick] [--energy 1e-6] [--out fig2]
 """
