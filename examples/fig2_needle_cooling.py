@@ -19,7 +19,7 @@ runs warmer (``T_par/T_perp`` = 1.03-1.06 measured) and the gas dissipates a lit
 
 Wall time (2-core Xeon, one core used, another job on the other): full scene 1.17
 million collisions in 48 s of engine time, 54 s in all; ``--quick`` (``N = 2000``, same
-density) 27 s, most of it writing the 42 MB trajectory, plus about 15 s of numba
+density) 27 s (it also writes a 42 MB trajectory), plus about 15 s of numba
 compilation on the first run.
 
 Run:  python examples/fig2_needle_cooling.py [--quick] [--energy 1e-6] [--out fig2]
