@@ -277,6 +277,11 @@ def _melt(pos, side, diameter, step, sweeps, max_sweeps, seed):
 # validation
 
 
+def _first(bad):
+    """Index of the first particle flagged in ``bad``, ``None`` if none is."""
+    return int(np.argmax(bad)) if np.any(bad) else None
+
+
 def scene_kind(atoms):
     """Return ``"needles"`` or ``"spheres"``; raise ``ValueError`` naming any bad field.
 
@@ -329,24 +334,21 @@ def scene_kind(atoms):
                              f"{float(atoms.arrays[name][i])!r}")
     # k = m L^2 / (2 I) >= 2: no rod has more inertia than a dumbbell of its mass and length
     k = masses * atoms.arrays["length"] ** 2 / (2.0 * atoms.arrays["inertia"])
-    bad = k < 2.0 * (1.0 - 1e-12)
-    if np.any(bad):
-        i = int(np.argmax(bad))
+    i = _first(k < 2.0 * (1.0 - 1e-12))
+    if i is not None:
         raise ValueError(
             "inertia must be at most m L^2 / 4 (k = m L^2 / (2 I) >= 2, a dumbbell, the "
             f"physical limit); needle {i} has inertia = {float(atoms.arrays['inertia'][i])!r}, "
             f"k = {float(k[i])!r}")
     norm = np.linalg.norm(axis, axis=1)
-    bad = np.abs(norm - 1.0) > ORTHONORMAL_TOLERANCE
-    if np.any(bad):
-        i = int(np.argmax(bad))
+    i = _first(np.abs(norm - 1.0) > ORTHONORMAL_TOLERANCE)
+    if i is not None:
         raise ValueError(f"axis must hold unit vectors (to {ORTHONORMAL_TOLERANCE:g}); "
                          f"needle {i} has |axis| = {float(norm[i])!r}")
     along = np.abs(np.sum(axis * omega, axis=1))
     scale = np.linalg.norm(omega, axis=1)
-    bad = along > ORTHONORMAL_TOLERANCE * scale
-    if np.any(bad):
-        i = int(np.argmax(bad))
+    i = _first(along > ORTHONORMAL_TOLERANCE * scale)
+    if i is not None:
         raise ValueError(
             "angular_velocity must be perpendicular to axis (a thin rod has no spin about "
             f"its own axis; tolerance {ORTHONORMAL_TOLERANCE:g} of |angular_velocity|); "

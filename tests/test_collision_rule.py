@@ -11,7 +11,7 @@ still fails on any error in a formula.
 
 import numpy as np
 import pytest
-from twobody import needle_pair, sphere_pair, tup
+from twobody import apply_rule, needle_pair, sphere_pair, tup
 
 import ase_needles
 from ase_needles import needle_kernels as nk
@@ -73,17 +73,6 @@ def angular_momentum(c, v1, v2, w1, w2):
     """About the origin: orbital plus spin (the rods spin only perpendicular to the axis)."""
     return (c["m1"] * np.cross(c["r1"], v1) + c["m2"] * np.cross(c["r2"], v2)
             + c["i1"] * w1 + c["i2"] * w2)
-
-
-def apply_rule(c, e=None):
-    e = c["e"] if e is None else e
-    a, n, s1, s2, vn, eff = nk.collision_impulse(
-        tup(c["r1"] - c["r2"]), tup(c["v1"]), tup(c["v2"]), tup(c["u1"]), tup(c["u2"]),
-        tup(c["w1"]), tup(c["w2"]), c["m1"], c["m2"], c["i1"], c["i2"], e)
-    out = nk.after_impulse(a, n, s1, s2, tup(c["v1"]), tup(c["v2"]), tup(c["u1"]),
-                           tup(c["u2"]), tup(c["w1"]), tup(c["w2"]), c["m1"], c["m2"],
-                           c["i1"], c["i2"])
-    return (a, np.array(n), s1, s2, vn, eff), [np.array(x) for x in out]
 
 
 CONFIGS = [random_contact(np.random.default_rng(seed)) for seed in range(300)]

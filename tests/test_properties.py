@@ -27,16 +27,13 @@ import eventlog as el
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from twobody import apply_rule, tup
 
 from ase_needles import needle_kernels as nk
 
 SETTINGS = dict(deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow])
 RTOL = 1e-12
-
-
-def tup(x):
-    return tuple(float(c) for c in np.asarray(x, dtype=float).reshape(3))
 
 
 def unit(v):
@@ -93,16 +90,6 @@ def contacts(draw):
                 m1=m1, m2=m2, i1=i1, i2=i2, e=draw(st.floats(0.0, 1.0)))
 
 
-def apply_rule(c, e):
-    a, n, s1, s2, vn, eff = nk.collision_impulse(
-        tup(c["r1"] - c["r2"]), tup(c["v1"]), tup(c["v2"]), tup(c["u1"]), tup(c["u2"]),
-        tup(c["w1"]), tup(c["w2"]), c["m1"], c["m2"], c["i1"], c["i2"], e)
-    new = nk.after_impulse(a, n, s1, s2, tup(c["v1"]), tup(c["v2"]), tup(c["u1"]),
-                           tup(c["u2"]), tup(c["w1"]), tup(c["w2"]), c["m1"], c["m2"],
-                           c["i1"], c["i2"])
-    return a, np.array(n), s1, s2, [np.array(x) for x in new]
-
-
 def contact_velocity(c, s1, s2, v1, v2, w1, w2):
     """``V`` of physics.md at the contact point ``s1, s2``."""
     return v1 - v2 + s1 * np.cross(w1, c["u1"]) - s2 * np.cross(w2, c["u2"])
@@ -125,7 +112,7 @@ def test_collision_rule(c):
     M = 1/m1 + 1/m2 + s1^2/I1 + s2^2/I2, and the angular velocities stay perpendicular
     to the axes."""
     e = c["e"]
-    a, n, s1, s2, new = apply_rule(c, e)
+    (a, n, s1, s2, _, _), new = apply_rule(c, e)
     sin = np.linalg.norm(np.cross(c["u1"], c["u2"]))
     # the contact point, to the conditioning of the closest points of the lines
     scale_r = np.linalg.norm(c["r1"]) + np.linalg.norm(c["r2"]) + 1.0
@@ -159,7 +146,7 @@ def test_collision_rule(c):
 @given(contacts())
 def test_elastic_collision_conserves_energy(c):
     """e = 1: the energy is the same before and after, and the normal velocity reverses."""
-    _, n, s1, s2, new = apply_rule(c, 1.0)
+    (_, n, s1, s2, _, _), new = apply_rule(c, 1.0)
     before = (c["v1"], c["v2"], c["w1"], c["w2"])
     e0 = energy(c, *before)
     assert abs(energy(c, *new) - e0) <= RTOL * e0

@@ -68,3 +68,19 @@ def rodrigues(u, w, t):
         return u.copy()
     k = w / wn
     return u * np.cos(wn * t) + np.cross(k, u) * np.sin(wn * t)
+
+
+def apply_rule(c, e=None):
+    """The needle kernels' collision rule on a contact ``c`` (a dict of numpy vectors and
+    numbers: r1, r2, u1, u2, v1, v2, w1, w2, m1, m2, i1, i2 and optionally e): the
+    kernel's ``(a, n, s1, s2, V.n, m_eff^-1)`` and the new ``(v1, v2, w1, w2)``."""
+    from ase_needles import needle_kernels as nk
+
+    e = c["e"] if e is None else e
+    a, n, s1, s2, vn, eff = nk.collision_impulse(
+        tup(c["r1"] - c["r2"]), tup(c["v1"]), tup(c["v2"]), tup(c["u1"]), tup(c["u2"]),
+        tup(c["w1"]), tup(c["w2"]), c["m1"], c["m2"], c["i1"], c["i2"], e)
+    out = nk.after_impulse(a, n, s1, s2, tup(c["v1"]), tup(c["v2"]), tup(c["u1"]),
+                           tup(c["u2"]), tup(c["w1"]), tup(c["w2"]), c["m1"], c["m2"],
+                           c["i1"], c["i2"])
+    return (a, np.array(n), s1, s2, vn, eff), [np.array(x) for x in out]
