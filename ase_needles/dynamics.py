@@ -102,7 +102,7 @@ class EventDrivenDynamics(MolecularDynamics):
         free time, following the cooling continuously. A number fixes ``t_c``; 0 switches
         the model off. Default (``None``): off, which is exact hard-core dynamics, and
         switched to ``"adaptive"`` with a ``RuntimeWarning`` if the run collapses (see
-        ``RUNAWAY_RATE``). The model's price, measured (``docs/performance.md``): every
+        ``RUNAWAY_RATE``). The model's price, measured (README, "Inelastic collapse"): every
         pair of needles pressed together by rotation rattles elastically at intervals of
         ``t_c`` while in contact, so a small ``t_c`` multiplies the collision count (1e-3
         of the mean free time adds about 10% of collisions at ``e = 0.8``, 1e-6 a
