@@ -39,7 +39,8 @@ Book = namedtuple(
     [
         "box", "ncell", "cell_size", "cell", "head", "nxt", "prv",
         "coll_time", "coll_kind", "coll_partner", "coll_pcount", "cross_time", "cross_dir",
-        "coll_count", "tlast", "last_partner", "tree", "tree_time", "counters", "params",
+        "coll_count", "tlast", "last_partner", "last_side", "tree", "tree_time", "counters",
+        "params",
         "now",
     ],
 )
@@ -105,7 +106,8 @@ def pair_time(p, bk, i, j, shift, now, horizon):
 
 
 def collide(p, bk, i, j, restitution):
-    """Apply the collision rule to ``i`` and ``j`` (both at the contact time)."""
+    """Apply the collision rule to ``i`` and ``j`` (both at the contact time); return the
+    energy lost and the normal relative velocity ``V . n`` before it."""
 
 
 def _move_needle(p, i, t):
@@ -149,28 +151,34 @@ def _pair_time_needles(p, bk, i, j, shift, now, horizon):
     wj = row(p.angular_velocity, j)
     ui = row(p.axis, i)
     wi = row(p.angular_velocity, i)
-    # the planes of rotation, before any trigonometry (j's axis is only used if j does
-    # not rotate, and then it is the same at every time)
-    t_a, t_b = nk.plane_window(r, v, ui, wi, row(p.axis, j), wj, p.length[i], p.length[j])
-    if not (max(t_in, t_a) < min(t_out, t_b, horizon - now) and t_b > 0.0):
-        return np.inf, 0
+    partners = (bk.last_partner[i] == j and bk.last_partner[j] == i
+                and bk.tlast[i] == bk.tlast[j])
+    if not partners:
+        # the planes of rotation, before any trigonometry (j's axis is only used if j
+        # does not rotate, and then it is the same at every time); not for the pair that
+        # has just collided, whose contact may persist
+        t_a, t_b = nk.plane_window(r, v, ui, wi, row(p.axis, j), wj, p.length[i],
+                                   p.length[j])
+        if not (max(t_in, t_a) < min(t_out, t_b, horizon - now) and t_b > 0.0):
+            return np.inf, 0
     uj = nk.rotate_axis(row(p.axis, j), wj, dtj)
     tau_start = 0.0
-    if bk.last_partner[i] == j and bk.last_partner[j] == i and bk.tlast[i] == bk.tlast[j]:
+    if partners:
         tau_c = bk.tlast[i] - now
         r_c = axpy(tau_c, v, r)
         if dot(r_c, r_c) < 4.0 * reach * reach:
             # the pair's last collision was with each other, in this image (any other
-            # image was at least box - reach >= 2 reach away then): f left zero with
-            # slope f' and cannot return to zero within 2|f'|/F2; start half-way so
-            # round-off in the sign of f at the contact cannot make the search re-find
-            # the collision just processed
-            slope, f2max = nk.contact_slope_bound(
+            # image was at least box - reach >= 2 reach away then): search from where it
+            # has cleared the contact, or touch again at once if it is not parting
+            start = nk.separation_start(
                 r_c, v, nk.rotate_axis(ui, wi, tau_c), wi,
-                nk.rotate_axis(uj, wj, tau_c), wj, p.length[i], p.length[j])
-            if f2max == 0.0:
+                nk.rotate_axis(uj, wj, tau_c), wj, p.length[i], p.length[j],
+                bk.last_side[i])
+            if start < 0.0:
+                return max(now, now + tau_c), SEARCHED
+            if start == np.inf:
                 return np.inf, SEARCHED  # no rotation: f is linear, moves away for ever
-            tau_start = max(0.0, tau_c + slope / f2max)
+            tau_start = max(0.0, tau_c + start)
     tau, status = nk.contact_time(r, v, ui, wi, uj, wj, p.length[i], p.length[j],
                                   tau_start, horizon - now, bk.params[P_GRAZE])
     # status 1: undecided up to tau; the caller predicts again from there
@@ -213,7 +221,7 @@ def _collide_needles(p, bk, i, j, restitution):
     store(p.vel, j, v2)
     store(p.angular_velocity, i, w1)
     store(p.angular_velocity, j, w2)
-    return 0.5 * (1.0 - restitution * restitution) * vn * vn / eff
+    return 0.5 * (1.0 - restitution * restitution) * vn * vn / eff, vn
 
 
 def _collide_spheres(p, bk, i, j, restitution):
@@ -222,7 +230,7 @@ def _collide_spheres(p, bk, i, j, restitution):
                                          p.mass[j], restitution)
     store(p.vel, i, axpy(a / p.mass[i], n, row(p.vel, i)))
     store(p.vel, j, axpy(-a / p.mass[j], n, row(p.vel, j)))
-    return 0.5 * (1.0 - restitution * restitution) * vn * vn / eff
+    return 0.5 * (1.0 - restitution * restitution) * vn * vn / eff, vn
 
 
 @overload(collide, jit_options=JIT, inline="always")
@@ -526,7 +534,10 @@ def synchronise(p, bk, t):
     tt = bk.tree_time
     for k in range(1, tt.shape[0]):
         tt[k] -= t
-    bk.now[0] -= t
+    # the last processed event, on the new clock; synchronising to a time after it (a
+    # sample) makes that the reference, so that an interruption before the next event
+    # does not take the particles back to the last event, behind the sample
+    bk.now[0] = max(bk.now[0] - t, 0.0)
     bk.now[1] = t
 
 
@@ -581,7 +592,13 @@ def advance(p, bk, t_stop, collision_stop, max_events):
             if t - bk.tlast[i] < t_c or t - bk.tlast[j] < t_c:
                 e = 1.0  # TC model: a collision this soon after the last one is elastic
                 ctr[C_TC_ELASTIC] += 1
-            bk.params[P_ENERGY] -= collide(p, bk, i, j, e)
+            loss, vn = collide(p, bk, i, j, e)
+            bk.params[P_ENERGY] -= loss
+            # the side of f = r_ij . (u_i x u_j) (symmetric in i, j) the pair came from:
+            # f' = |u_i x u_j| V.n at the contact, negative on the way in from f > 0
+            side = 1.0 if vn <= 0.0 else -1.0
+            bk.last_side[i] = side
+            bk.last_side[j] = side
             bk.coll_count[i] += 1
             bk.coll_count[j] += 1
             bk.tlast[i] = t
@@ -660,6 +677,7 @@ class EventEngine:
             coll_count=np.zeros(n, np.int64),
             tlast=np.full(n, -np.inf),
             last_partner=np.full(n, -1, np.int64),
+            last_side=np.zeros(n),
             tree=np.zeros(2 * leaves, np.int64),
             tree_time=np.full(2 * leaves, np.inf),
             counters=np.zeros(N_COUNTERS, np.int64),
