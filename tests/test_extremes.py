@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from twobody import needle_pair
 
-from ase_needles import EventDrivenDynamics, needle_gas
+from ase_needles import EventDrivenDynamics, needle_gas, theory
 from ase_needles import engine as eng
 from ase_needles.dynamics import mean_free_time
 
@@ -574,7 +574,7 @@ def test_deep_cooling_to_1e_minus_16():
     is 1e-16 of its start: that takes ~17,000 collisions and 1.8e9 initial mean free times.
     Every sample is finite, in the box and later than the one before; over the last four
     decades of time E ~ t^-2 (Haff's law for needles: fitted exponent within 0.1 of -2,
-    E t^2 within a factor 1.5). Then the rescaling test above, with the 2000 collisions
+    E t^2 within 25% of the theory's). Then the rescaling test above, with the 2000 collisions
     on either side recorded and checked for pass-throughs."""
     atoms = needle_gas(64, 0.5, seed=2)
     tau0 = mean_free_time(atoms)
@@ -597,8 +597,14 @@ def test_deep_cooling_to_1e_minus_16():
     assert late.sum() >= 16
     slope = np.polyfit(np.log(t[late]), np.log(e[late]), 1)[0]
     assert slope == pytest.approx(-2.0, abs=0.1)
-    et2 = e[late] * t[late] ** 2
-    assert et2.max() < 1.5 * et2.min()
+    # and the amplitude is the theory's: E t^2 (geometric mean over the stage) against
+    # cooling_curve's, 182 here. Measured over seeds 1-20: 1.00-1.17 of it, the mean
+    # +10% (the anisotropy that puts the Fig. 2 scene 4% high is stronger at e = 0.5),
+    # single runs of 64 needles scattering by 5%
+    th_tr, th_rot = theory.cooling_curve(t[late] * tau0, restitution=0.5, density=0.5)
+    th_et2 = (1.5 * th_tr + th_rot) / 2.5 * t[late] ** 2
+    et2 = np.exp(np.mean(np.log(e[late] * t[late] ** 2)))
+    assert et2 == pytest.approx(np.exp(np.mean(np.log(th_et2))), rel=0.25)
     stats = dyn.statistics()
     assert stats["search_failures"] == 0 and stats["events"] < 10 * stats["collisions"]
 
