@@ -74,7 +74,11 @@ P_GRAZE = 2
 # P_TC_ENERGY is 0)
 P_TC_ENERGY = 3
 P_ENERGY = 4
-N_PARAMS = 5
+# the needle search's first stage (needle_kernels.CA_STEPS, CA_SWITCH): speed only,
+# kept as parameters so that benchmarks/trade.py can measure them
+P_CA_STEPS = 5
+P_CA_SWITCH = 6
+N_PARAMS = 7
 
 # status codes of ``advance``
 REACHED_TIME = 0
@@ -180,7 +184,8 @@ def _pair_time_needles(p, bk, i, j, shift, now, horizon):
                 return np.inf, SEARCHED  # no rotation: f is linear, moves away for ever
             tau_start = max(0.0, tau_c + start)
     tau, status = nk.contact_time(r, v, ui, wi, uj, wj, p.length[i], p.length[j],
-                                  tau_start, horizon - now, bk.params[P_GRAZE])
+                                  tau_start, horizon - now, bk.params[P_GRAZE],
+                                  int(bk.params[P_CA_STEPS]), bk.params[P_CA_SWITCH])
     # status 1: undecided up to tau; the caller predicts again from there
     return now + tau, UNDECIDED if status == 1 else SEARCHED
 
@@ -681,8 +686,8 @@ class EventEngine:
             tree=np.zeros(2 * leaves, np.int64),
             tree_time=np.full(2 * leaves, np.inf),
             counters=np.zeros(N_COUNTERS, np.int64),
-            params=np.array([restitution, collision_time, graze, 0.0, 0.0],
-                            dtype=np.float64),
+            params=np.array([restitution, collision_time, graze, 0.0, 0.0,
+                             nk.CA_STEPS, nk.CA_SWITCH], dtype=np.float64),
             now=np.zeros(2),
         )
         self.book.counters[C_COLLISIONS] = collisions

@@ -297,7 +297,8 @@ def plane_window(r, v, u1, om1, u2, om2, length1, length2):
 
 
 @njit(**JIT)
-def contact_time(r, v, u1, om1, u2, om2, length1, length2, tau_start, tau_end, graze):
+def contact_time(r, v, u1, om1, u2, om2, length1, length2, tau_start, tau_end, graze,
+                 ca_steps=CA_STEPS, ca_switch=CA_SWITCH):
     """Earliest contact of two free-flying needles in ``[tau_start, tau_end)``.
 
     Parameters
@@ -314,6 +315,11 @@ def contact_time(r, v, u1, om1, u2, om2, length1, length2, tau_start, tau_end, g
     graze : float
         Smallest step of the search, as a fraction of ``R / max|f'|`` with ``R`` the mean
         half-length: grazing contacts shallower than about ``graze**2 R`` may be passed over.
+    ca_steps, ca_switch : int, float
+        Step budget of the first stage (conservative advancement on the rod-rod distance)
+        and the distance, relative to the mean length, at which the search on ``f`` takes
+        over (defaults ``CA_STEPS``, ``CA_SWITCH``). They change the speed only: the
+        second stage alone finds every contact.
 
     Returns
     -------
@@ -350,9 +356,9 @@ def contact_time(r, v, u1, om1, u2, om2, length1, length2, tau_start, tau_end, g
     vmax = speed + 0.5 * (length1 * w1 + length2 * w2)
     if vmax == 0.0:
         return np.inf, 0  # neither moves relative to the other: nothing ever changes
-    near = CA_SWITCH * reach
+    near = ca_switch * reach
     t = lo
-    for _ in range(CA_STEPS):
+    for _ in range(ca_steps):
         a, b, _, _ = _axes_at(t, u1, p1, w1, u2, p2, w2)
         gap = segment_distance(axpy(t, v, r), a, b, 0.5 * length1, 0.5 * length2)
         if gap <= near:
