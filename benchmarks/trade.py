@@ -1,0 +1,284 @@
+"""The speed-accuracy trade of each knob of the needle engine, measured on fixed scenes.
+
+For every setting of a knob (one knob varied at a time, the others at their defaults):
+
+- **speed**: collisions per second on an elastic needle gas (``N = 2000``,
+  ``n L^3 = 0.72``, ``k = 6``, seed 1) over ``--collisions`` collisions after a warm-up;
+- **energy drift per collision** in that elastic run, ``|E - E0| / E0`` over the
+  collisions (round-off is about 1e-17 per collision);
+- **collision frequency** of that run against the exact ideal-gas value
+  ``theory.collision_frequency`` (thin needles have no excluded volume, so it holds at every
+  density): the relative deviation, and its statistical error from the count;
+- **missed and spurious collisions** against the independent checker of the test suite
+  (``tests/eventlog.py``, plain NumPy, none of the package's kernels): a smaller gas
+  (``N = 400``) is recorded collision by collision, elastic and at ``e = 0.8``, every pair
+  is checked over every free flight for rods passing through each other (missed), and
+  every collision for lines that do not meet inside both rods (spurious);
+- for the TC model, which trades the dynamics itself for robustness against inelastic
+  collapse: a cooling gas (``N = 2000``, ``e = 0.8``, seeds 1-4, to ``t = 400``, where
+  the theory's ``E/E0`` is 5e-3): collisions, the fraction made elastic by the model, speed,
+  and the energy against ``theory.cooling_curve``, next to the same runs without the model.
+
+Writes the tables into ``docs/performance.md`` (between the ``trade`` markers) and the
+plot ``docs/performance_trade.png``; ``--no-write`` only prints them.
+
+Run:  python benchmarks/trade.py [--quick] [--no-write]
+"""
+
+import argparse
+import math
+import os
+import platform
+import sys
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "tests"))
+
+import eventlog as el  # noqa: E402  (the test suite's independent checker)
+
+from ase_needles import EventDrivenDynamics, needle_gas, theory  # noqa: E402
+from ase_needles import dynamics as dyn_module  # noqa: E402
+from ase_needles import engine as eng  # noqa: E402
+from ase_needles import needle_kernels as nk  # noqa: E402
+from ase_needles.analysis import temperatures  # noqa: E402
+
+DENSITY = 0.72
+DOCS = os.path.join(HERE, "..", "docs")
+BEGIN, END = "<!-- trade:begin -->", "<!-- trade:end -->"
+
+#: knob -> (settings, default); one varied at a time
+KNOBS = {
+    "graze": ([1e-12, 1e-9, 1e-6, 1e-4, 1e-2, 1e-1], dyn_module.DEFAULT_GRAZE),
+    "ca_steps": ([0, 4, 16, 64], nk.CA_STEPS),
+    "ca_switch": ([0.01, 0.05, 0.2, 0.5], nk.CA_SWITCH),
+}
+#: TC settings: None (off, the default), fixed t_c in initial mean free times, or
+#: ("adaptive", fraction of the current mean free time)
+COOLING_SEEDS = (1, 2, 3, 4)
+TC_SETTINGS = [None, 1e-4, 1e-3, 1e-2, ("adaptive", 1e-4), ("adaptive", 1e-3),
+               ("adaptive", 1e-2)]
+
+
+def cpu_model():
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def configure(dyn, knob, value):
+    """Set one knob on a built dynamics object."""
+    params = dyn.engine.book.params
+    if knob == "graze":
+        dyn.graze = float(value)
+        params[eng.P_GRAZE] = float(value)
+    elif knob == "ca_steps":
+        params[eng.P_CA_STEPS] = float(value)
+    elif knob == "ca_switch":
+        params[eng.P_CA_SWITCH] = float(value)
+    else:
+        raise ValueError(f"unknown knob {knob!r}")
+
+
+def elastic_run(knob, value, collisions, warmup):
+    """Speed, energy drift per collision and collision frequency against the theory."""
+    atoms = needle_gas(2000, DENSITY, seed=1)
+    dyn = EventDrivenDynamics(atoms, 1.0, restitution=1.0, progress=False)
+    configure(dyn, knob, value)
+    dyn.run_until(collisions=warmup)
+    e0 = dyn._energy_of_engine()
+    c0, t0 = dyn.collisions, dyn.get_time()
+    start = time.perf_counter()
+    dyn.run_until(collisions=c0 + collisions)
+    wall = time.perf_counter() - start
+    drift = abs(dyn._energy_of_engine() - e0) / e0 / collisions
+    t_tr, t_rot = temperatures(atoms)
+    expected = theory.collision_frequency(t_tr, t_rot, density=DENSITY) * len(atoms) / 2.0
+    measured = collisions / (dyn.get_time() - t0)
+    return dict(rate=collisions / wall, drift=drift, freq=measured / expected - 1.0,
+                freq_err=1.0 / math.sqrt(collisions))
+
+
+def checked_run(knob, value, restitution, collisions, collision_time=0.0, seed=2):
+    """Missed (rods passing through each other) and spurious collisions per 10^4,
+    against the independent checker."""
+    atoms = needle_gas(400, DENSITY, seed=seed)
+    dyn = EventDrivenDynamics(atoms, 1.0, restitution=restitution, progress=False,
+                              collision_time=collision_time)
+    if knob is not None:
+        configure(dyn, knob, value)
+    dyn.run_until(collisions_per_particle=2)
+    log = el.record(dyn.engine, collisions, stop_on_stall=True)
+    result = el.pass_throughs(log)
+    g, s = el.contacts(log)
+    spurious = int(np.sum((g > 1e-9) | (s > 1.0 + 1e-9)))
+    n = max(len(log.times), 1)
+    return dict(missed=1e4 * (len(result["crossed"]) + len(result["unbounced"])) / n,
+                spurious=1e4 * spurious / n, checked=len(log.times))
+
+
+def cooling_run(setting, seed, t_end):
+    """One cooling run with a TC setting: collisions, TC-elastic fraction, speed and
+    energy against ``cooling_curve`` at ``t_end``."""
+    atoms = needle_gas(2000, DENSITY, seed=seed)
+    tau0 = dyn_module.mean_free_time(atoms)
+    if setting is None:
+        tc = 0.0
+    elif isinstance(setting, tuple):
+        dyn_module.COLLISION_TIME_FRACTION = setting[1]
+        tc = "adaptive"
+    else:
+        tc = setting * tau0
+    dyn = EventDrivenDynamics(atoms, 1.0, restitution=0.8, collision_time=tc,
+                              progress=False)
+    start = time.perf_counter()
+    dyn.run_until(t_end)
+    wall = time.perf_counter() - start
+    stats = dyn.statistics()
+    t_tr, t_rot = temperatures(atoms)
+    th_tr, th_rot = theory.cooling_curve(np.array([t_end]), restitution=0.8,
+                                         density=DENSITY, T_tr0=1.0, T_rot0=1.0)
+    energy = (1.5 * t_tr + t_rot) / (1.5 * th_tr[0] + th_rot[0]) - 1.0
+    return dict(collisions=stats["collisions"], tc=stats["tc_elastic"] / stats["collisions"],
+                rate=stats["collisions"] / wall, energy=energy)
+
+
+def label(setting):
+    if setting is None:
+        return "off (default)"
+    if isinstance(setting, tuple):
+        return f"adaptive, {setting[1]:g} of the current mean free time"
+    return f"fixed, {setting:g} initial mean free times"
+
+
+def knob_table(knob, rows, default):
+    head = (f"| {knob} | collisions/s | rel. to default | energy drift / collision | "
+            "collision frequency vs theory | missed / 10^4 (e = 1, 0.8) | "
+            "spurious / 10^4 (e = 1, 0.8) |\n|---|---|---|---|---|---|---|")
+    base = next(r for v, r in rows if v == default)["rate"]
+    lines = [head]
+    for v, r in rows:
+        name = f"**{v:g}** (default)" if v == default else f"{v:g}"
+        lines.append(
+            f"| {name} | {r['rate']:,.0f} | {r['rate'] / base:.2f} | {r['drift']:.1e} | "
+            f"{100 * r['freq']:+.2f}% ± {100 * r['freq_err']:.2f}% | "
+            f"{r['missed_1']:.1f}, {r['missed_08']:.1f} | "
+            f"{r['spurious_1']:.1f}, {r['spurious_08']:.1f} |")
+    return "\n".join(lines)
+
+
+def tc_table(rows):
+    head = ("| TC model | collisions per run | TC-elastic | collisions/s | "
+            "E vs cooling_curve (mean ± s.e.) | missed / 10^4 (e = 0.8) |\n"
+            "|---|---|---|---|---|---|")
+    lines = [head]
+    for s, r in rows:
+        runs, check = r[:-1], r[-1]
+        energy = np.array([x["energy"] for x in runs])
+        lines.append(
+            f"| {label(s)} | {np.mean([x['collisions'] for x in runs]):,.0f} | "
+            f"{100 * np.mean([x['tc'] for x in runs]):.1f}% | "
+            f"{np.mean([x['rate'] for x in runs]):,.0f} | "
+            f"{100 * energy.mean():+.1f}% ± "
+            f"{100 * energy.std(ddof=1) / np.sqrt(len(energy)):.1f}% | "
+            f"{check['missed']:.1f} |")
+    return "\n".join(lines)
+
+
+def plot(knob_rows, tc_rows, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(knob_rows) + 1, figsize=(4.2 * (len(knob_rows) + 1), 3.6))
+    for ax, (knob, (rows, default)) in zip(axes[:-1], knob_rows.items(), strict=True):
+        x = [max(v, 0.5) if knob == "ca_steps" else v for v, _ in rows]
+        ax.plot(x, [r["rate"] for _, r in rows], "o-", color="C0")
+        ax.set_xscale("log")
+        ax.set_xlabel(knob + (" (0 drawn at 0.5)" if knob == "ca_steps" else ""))
+        ax.set_ylabel("collisions / s", color="C0")
+        ax.axvline(max(default, 0.5), color="0.7", ls=":")
+        twin = ax.twinx()
+        twin.plot(x, [r["missed_1"] + r["missed_08"] for _, r in rows], "s--", color="C3")
+        twin.set_ylabel("missed collisions / 10^4", color="C3")
+    ax = axes[-1]
+    names = ["off"] + [("a " if isinstance(s, tuple) else "") +
+                       f"{s[1] if isinstance(s, tuple) else s:g}" for s, _ in tc_rows[1:]]
+    xs = np.arange(len(tc_rows))
+    ax.bar(xs - 0.2, [100 * np.mean([x["tc"] for x in r[:-1]]) for _, r in tc_rows], 0.4,
+           color="C1", label="TC-elastic %")
+    ax.bar(xs + 0.2, [100 * np.mean([x["energy"] for x in r[:-1]]) for _, r in tc_rows],
+           0.4, color="C2", label="E vs theory, %")
+    ax.set_xticks(xs, names, rotation=45)
+    ax.set_xlabel("TC t_c (a: adaptive fraction)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
+def write(markdown, path):
+    with open(path) as f:
+        text = f.read()
+    a, b = text.index(BEGIN) + len(BEGIN), text.index(END)
+    with open(path, "w") as f:
+        f.write(text[:a] + "\n" + markdown + "\n" + text[b:])
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer collisions (minutes)")
+    parser.add_argument("--no-write", action="store_true", help="print only")
+    args = parser.parse_args(argv)
+    collisions = 20_000 if args.quick else 200_000
+    checked = 500 if args.quick else 4000
+    t_end = 40.0 if args.quick else 400.0
+    started = time.perf_counter()
+    out = [f"CPU: {cpu_model()}; load average {os.getloadavg()[0]:.1f} at the start; "
+           f"{collisions:,} timed collisions per speed measurement, {checked:,} checked "
+           f"per accuracy run" + (" (--quick)" if args.quick else "")]
+    knob_rows = {}
+    for knob, (settings, default) in KNOBS.items():
+        rows = []
+        for v in settings:
+            r = elastic_run(knob, v, collisions, warmup=4000)
+            for e, key in ((1.0, "1"), (0.8, "08")):
+                c = checked_run(knob, v, e, checked)
+                r[f"missed_{key}"], r[f"spurious_{key}"] = c["missed"], c["spurious"]
+            rows.append((v, r))
+            print(knob, v, {k: f"{x:.3g}" for k, x in r.items()}, flush=True)
+        knob_rows[knob] = (rows, default)
+        out.append(f"### {knob}\n\n" + knob_table(knob, rows, default))
+    tc_rows = []
+    saved = dyn_module.COLLISION_TIME_FRACTION
+    try:
+        for s in TC_SETTINGS:
+            r = [cooling_run(s, seed, t_end) for seed in COOLING_SEEDS]
+            tc = ("adaptive" if isinstance(s, tuple) else
+                  0.0 if s is None else s * dyn_module.mean_free_time(
+                      needle_gas(400, DENSITY, seed=2)))
+            r.append(checked_run(None, None, 0.8, checked, collision_time=tc))
+            tc_rows.append((s, r))
+            print(label(s), r, flush=True)
+    finally:
+        dyn_module.COLLISION_TIME_FRACTION = saved
+    out.append(f"### TC model (e = 0.8, seeds {COOLING_SEEDS[0]}-{COOLING_SEEDS[-1]}, cooling "
+               f"to t = {t_end:g})\n\n" + tc_table(tc_rows))
+    out.append(f"Measured in {time.perf_counter() - started:.0f} s by "
+               f"`python benchmarks/trade.py{' --quick' if args.quick else ''}`.")
+    markdown = "\n\n".join(out)
+    print(markdown)
+    if not args.no_write:
+        write(markdown, os.path.join(DOCS, "performance.md"))
+        plot(knob_rows, tc_rows, os.path.join(DOCS, "performance_trade.png"))
+
+
+if __name__ == "__main__":
+    main()
