@@ -3,7 +3,8 @@
 For every setting of a knob (one knob varied at a time, the others at their defaults):
 
 - **speed**: collisions per second on an elastic needle gas (``N = 2000``,
-  ``n L^3 = 0.72``, ``k = 6``, seed 1) over ``--collisions`` collisions after a warm-up;
+  ``n L^3 = 0.72``, ``k = 6``, seed 1), 200,000 collisions after a warm-up, timed in five
+  rounds interleaved across the settings of the knob (median round);
 - **energy drift per collision** in that elastic run, ``|E - E0| / E0`` over the
   collisions (round-off is about 1e-17 per collision);
 - **collision frequency** of that run against the exact ideal-gas value
@@ -87,23 +88,40 @@ def configure(dyn, knob, value):
         raise ValueError(f"unknown knob {knob!r}")
 
 
-def elastic_run(knob, value, collisions, warmup):
-    """Speed, energy drift per collision and collision frequency against the theory."""
-    atoms = needle_gas(2000, DENSITY, seed=1)
-    dyn = EventDrivenDynamics(atoms, 1.0, restitution=1.0, progress=False)
-    configure(dyn, knob, value)
-    dyn.run_until(collisions=warmup)
-    e0 = dyn._energy_of_engine()
-    c0, t0 = dyn.collisions, dyn.get_time()
-    start = time.perf_counter()
-    dyn.run_until(collisions=c0 + collisions)
-    wall = time.perf_counter() - start
-    drift = abs(dyn._energy_of_engine() - e0) / e0 / collisions
-    t_tr, t_rot = temperatures(atoms)
-    expected = theory.collision_frequency(t_tr, t_rot, density=DENSITY) * len(atoms) / 2.0
-    measured = collisions / (dyn.get_time() - t0)
-    return dict(rate=collisions / wall, drift=drift, freq=measured / expected - 1.0,
-                freq_err=1.0 / math.sqrt(collisions))
+def elastic_runs(knob, settings, collisions, warmup, rounds):
+    """Speed, energy drift per collision and collision frequency against the theory, for
+    every setting of one knob on the same elastic gas.
+
+    The settings are timed in interleaved rounds (each round runs every setting for
+    ``collisions / rounds`` collisions) and the median round is kept, so that a change
+    of the machine's load during the measurement falls on all settings alike.
+    """
+    runs = []
+    for v in settings:
+        atoms = needle_gas(2000, DENSITY, seed=1)
+        dyn = EventDrivenDynamics(atoms, 1.0, restitution=1.0, progress=False)
+        configure(dyn, knob, v)
+        dyn.run_until(collisions=warmup)
+        runs.append(dict(dyn=dyn, atoms=atoms, e0=dyn._energy_of_engine(),
+                         c0=dyn.collisions, t0=dyn.get_time(), rates=[]))
+    window = collisions // rounds
+    for _ in range(rounds):
+        for run in runs:
+            dyn = run["dyn"]
+            start = time.perf_counter()
+            dyn.run_until(collisions=dyn.collisions + window)
+            run["rates"].append(window / (time.perf_counter() - start))
+    out = []
+    for run in runs:
+        dyn, done = run["dyn"], run["dyn"].collisions - run["c0"]
+        t_tr, t_rot = temperatures(run["atoms"])
+        expected = theory.collision_frequency(t_tr, t_rot, density=DENSITY) * len(
+            run["atoms"]) / 2.0
+        measured = done / (dyn.get_time() - run["t0"])
+        out.append(dict(rate=float(np.median(run["rates"])),
+                        drift=abs(dyn._energy_of_engine() - run["e0"]) / run["e0"] / done,
+                        freq=measured / expected - 1.0, freq_err=1.0 / math.sqrt(done)))
+    return out
 
 
 def checked_run(knob, value, restitution, collisions, collision_time=0.0, seed=2):
@@ -147,7 +165,7 @@ def cooling_run(setting, seed, t_end):
                                          density=DENSITY, T_tr0=1.0, T_rot0=1.0)
     energy = (1.5 * t_tr + t_rot) / (1.5 * th_tr[0] + th_rot[0]) - 1.0
     return dict(collisions=stats["collisions"], tc=stats["tc_elastic"] / stats["collisions"],
-                rate=stats["collisions"] / wall, energy=energy)
+                rate=stats["collisions"] / wall, wall=wall, energy=energy)
 
 
 def label(setting):
@@ -175,9 +193,9 @@ def knob_table(knob, rows, default):
 
 
 def tc_table(rows):
-    head = ("| TC model | collisions per run | TC-elastic | collisions/s | "
+    head = ("| TC model | collisions per run | TC-elastic | collisions/s | wall s per run | "
             "E vs cooling_curve (mean ± s.e.) | missed / 10^4 (e = 0.8) |\n"
-            "|---|---|---|---|---|---|")
+            "|---|---|---|---|---|---|---|")
     lines = [head]
     for s, r in rows:
         runs, check = r[:-1], r[-1]
@@ -186,6 +204,7 @@ def tc_table(rows):
             f"| {label(s)} | {np.mean([x['collisions'] for x in runs]):,.0f} | "
             f"{100 * np.mean([x['tc'] for x in runs]):.1f}% | "
             f"{np.mean([x['rate'] for x in runs]):,.0f} | "
+            f"{np.mean([x['wall'] for x in runs]):.2f} | "
             f"{100 * energy.mean():+.1f}% ± "
             f"{100 * energy.std(ddof=1) / np.sqrt(len(energy)):.1f}% | "
             f"{check['missed']:.1f} |")
@@ -247,8 +266,8 @@ def main(argv=None):
     knob_rows = {}
     for knob, (settings, default) in KNOBS.items():
         rows = []
-        for v in settings:
-            r = elastic_run(knob, v, collisions, warmup=4000)
+        speeds = elastic_runs(knob, settings, collisions, warmup=4000, rounds=5)
+        for v, r in zip(settings, speeds, strict=True):
             for e, key in ((1.0, "1"), (0.8, "08")):
                 c = checked_run(knob, v, e, checked)
                 r[f"missed_{key}"], r[f"spurious_{key}"] = c["missed"], c["spurious"]
