@@ -30,6 +30,8 @@ from .scene import scene_kind
 COLLISION_TIME_FRACTION = 1e-3
 #: default smallest step of the needle contact search (see ``needle_kernels``)
 DEFAULT_GRAZE = 1e-9
+#: how far ahead a needle's full prediction searches, in mean free times (``search_horizon``)
+HORIZON_MEAN_FREE_TIMES = 3.0
 #: events processed between returns to Python (progress, Ctrl-C)
 EVENT_BUDGET = 500_000
 #: collisions per particle per mean free time beyond which a run is stopped as collapsed
@@ -111,6 +113,12 @@ class EventDrivenDynamics(MolecularDynamics):
     graze : float
         Smallest step of the needle contact search relative to ``R / max|f'|``; grazing
         contacts shallower than about ``graze**2`` needle lengths may be passed over.
+    search_horizon : float
+        How far ahead, in mean free times, a needle's full prediction searches for
+        contacts; a needle that finds none predicts again then. Speed only: the dynamics
+        is the same for every value (``inf``: no horizon, each pair is searched over its
+        whole bounding-sphere window). The default, 3, was measured fastest on the
+        paper's dense scene (README, "The engine").
     append_trajectory : bool
         Append to an existing trajectory (a resumed run) instead of replacing it; the
         initial state, which is the file's last frame, is then not written again.
@@ -120,7 +128,8 @@ class EventDrivenDynamics(MolecularDynamics):
 
     def __init__(self, atoms, timestep, *, restitution, trajectory=None, logfile=None,
                  loginterval=1, collision_time=None, graze=DEFAULT_GRAZE,
-                 append_trajectory=False, progress=None, **kwargs):
+                 search_horizon=HORIZON_MEAN_FREE_TIMES, append_trajectory=False,
+                 progress=None, **kwargs):
         if not (isinstance(restitution, (int, float, np.floating)) and
                 0.0 <= restitution <= 1.0):
             raise ValueError(f"restitution must be in [0, 1], got {restitution!r}")
@@ -128,6 +137,9 @@ class EventDrivenDynamics(MolecularDynamics):
             raise ValueError(f"timestep must be positive and finite, got {timestep!r}")
         if not (graze > 0 and math.isfinite(graze)):
             raise ValueError(f"graze must be positive and finite, got {graze!r}")
+        if not search_horizon > 0:
+            raise ValueError(f"search_horizon must be positive (inf: none), "
+                             f"got {search_horizon!r}")
         if int(loginterval) < 1:
             raise ValueError(f"loginterval must be a positive integer, got {loginterval!r}")
         self.kind = scene_kind(atoms)
@@ -148,6 +160,7 @@ class EventDrivenDynamics(MolecularDynamics):
         self.restitution = float(restitution)
         self.collision_time = float(collision_time)
         self.graze = float(graze)
+        self.search_horizon = float(search_horizon)
         self.progress = progress
         self.initial_energy = float(atoms.info.get("initial_energy", self._energy_of_atoms()))
         self._build_engine()
@@ -191,8 +204,15 @@ class EventDrivenDynamics(MolecularDynamics):
         self.engine = eng.EventEngine(
             particles, np.diag(np.asarray(a.cell)), restitution=self.restitution,
             collision_time=self.collision_time, graze=self.graze,
-            time=float(a.info.get("time", 0.0)), collisions=int(a.info.get("collisions", 0)))
+            time=float(a.info.get("time", 0.0)), collisions=int(a.info.get("collisions", 0)),
+            horizon=self._horizon(mean_free_time(a, self.kind)))
         self._sync_atoms()
+
+    def _horizon(self, tau):
+        """The engine's search horizon for mean free time ``tau`` (0: none; spheres
+        predict up to their cell crossings only and need none)."""
+        h = self.search_horizon * tau
+        return h if self.kind == "needles" and math.isfinite(h) else 0.0
 
     def _sync_atoms(self):
         """Write the engine's synchronised state into ``atoms``."""
@@ -255,6 +275,8 @@ class EventDrivenDynamics(MolecularDynamics):
         params = self.engine.book.params
         energy = self._energy_of_engine()
         params[eng.P_ENERGY] = energy
+        params[eng.P_HORIZON] = self._horizon(tau)
+        params[eng.P_HORIZON_ENERGY] = energy
         if self.collision_model != "adaptive":
             params[eng.P_TC_ENERGY] = 0.0
             return
@@ -338,7 +360,8 @@ class EventDrivenDynamics(MolecularDynamics):
     def todict(self):
         return {"type": "molecular-dynamics", "md-type": self.__class__.__name__,
                 "timestep": self.dt, "restitution": self.restitution,
-                "collision_time": self.collision_time, "graze": self.graze}
+                "collision_time": self.collision_time, "graze": self.graze,
+                "search_horizon": self.search_horizon}
 
     def _refresh_properties(self):
         # hard bodies: no forces or energies to ask a calculator for

@@ -49,6 +49,7 @@ Book = namedtuple(
 NO_EVENT = 0
 COLLISION = 1
 RECHECK = 3  # a pair search stopped undecided (needle_kernels.MAX_SEARCH_STEPS): go on
+HORIZON = 4  # nothing found up to the search horizon: predict again
 
 # status of a pair prediction
 SEARCHED = 1
@@ -63,7 +64,8 @@ C_TC_ELASTIC = 4
 C_SEARCH_FAIL = 5
 C_PAIRS = 6  # pair predictions (candidates met in the cells)
 C_SEARCHES = 7  # pair predictions that passed the bounding-sphere window into a search
-N_COUNTERS = 8
+C_HORIZON = 8  # predictions made again at the search horizon (nothing found before it)
+N_COUNTERS = 9
 
 # params
 P_RESTITUTION = 0
@@ -78,7 +80,11 @@ P_ENERGY = 4
 # kept as parameters so that benchmarks/trade.py can measure them
 P_CA_STEPS = 5
 P_CA_SWITCH = 6
-N_PARAMS = 7
+# search horizon of full predictions: params[P_HORIZON] * sqrt(params[P_HORIZON_ENERGY] /
+# params[P_ENERGY]) ahead (``search_horizon``); P_HORIZON = 0: none
+P_HORIZON = 7
+P_HORIZON_ENERGY = 8
+N_PARAMS = 9
 
 # status codes of ``advance``
 REACHED_TIME = 0
@@ -149,44 +155,52 @@ def _relative(p, i, j, shift, now):
 def _pair_time_needles(p, bk, i, j, shift, now, horizon):
     r, v, dtj = _relative(p, i, j, shift, now)
     reach = 0.5 * (p.length[i] + p.length[j])
-    t_in, t_out = nk.window(r, v, reach)
-    if not (t_in < horizon - now and t_out > 0.0):
+    span = horizon - now
+    if nk.sphere_miss(r, v, reach, span):
         return np.inf, 0  # the bounding spheres do not meet before the horizon
+    t_in, t_out = nk.window(r, v, reach)
+    if not (t_in < span and t_out > 0.0):
+        return np.inf, 0
     wj = row(p.angular_velocity, j)
     ui = row(p.axis, i)
     wi = row(p.angular_velocity, i)
+    # the planes of rotation, before any trigonometry (j's axis is only used if j does
+    # not rotate, and then it is the same at every time)
+    t_a, t_b = nk.plane_window(r, v, ui, wi, row(p.axis, j), wj, p.length[i], p.length[j])
+    lo = max(t_in, t_a)
+    hi = min(t_out, t_b, span)
     partners = (bk.last_partner[i] == j and bk.last_partner[j] == i
                 and bk.tlast[i] == bk.tlast[j])
     if not partners:
-        # the planes of rotation, before any trigonometry (j's axis is only used if j
-        # does not rotate, and then it is the same at every time); not for the pair that
-        # has just collided, whose contact may persist
-        t_a, t_b = nk.plane_window(r, v, ui, wi, row(p.axis, j), wj, p.length[i],
-                                   p.length[j])
-        if not (max(t_in, t_a) < min(t_out, t_b, horizon - now) and t_b > 0.0):
+        if not (lo < hi and hi > 0.0):
             return np.inf, 0
+        uj = nk.rotate_axis(row(p.axis, j), wj, dtj)
+        tau, status = nk.search_contact(r, v, ui, wi, uj, wj, p.length[i], p.length[j],
+                                        max(lo, 0.0), hi, bk.params[P_GRAZE],
+                                        int(bk.params[P_CA_STEPS]), bk.params[P_CA_SWITCH])
+        # status 1: undecided up to tau; the caller predicts again from there
+        return now + tau, UNDECIDED if status == 1 else SEARCHED
+    # the pair that has just collided: its contact may persist, so the windows only
+    # bound the search after the separation test
     uj = nk.rotate_axis(row(p.axis, j), wj, dtj)
     tau_start = 0.0
-    if partners:
-        tau_c = bk.tlast[i] - now
-        r_c = axpy(tau_c, v, r)
-        if dot(r_c, r_c) < 4.0 * reach * reach:
-            # the pair's last collision was with each other, in this image (any other
-            # image was at least box - reach >= 2 reach away then): search from where it
-            # has cleared the contact, or touch again at once if it is not parting
-            start = nk.separation_start(
-                r_c, v, nk.rotate_axis(ui, wi, tau_c), wi,
-                nk.rotate_axis(uj, wj, tau_c), wj, p.length[i], p.length[j],
-                bk.last_side[i])
-            if start < 0.0:
-                return max(now, now + tau_c), SEARCHED
-            if start == np.inf:
-                return np.inf, SEARCHED  # no rotation: f is linear, moves away for ever
-            tau_start = max(0.0, tau_c + start)
-    tau, status = nk.contact_time(r, v, ui, wi, uj, wj, p.length[i], p.length[j],
-                                  tau_start, horizon - now, bk.params[P_GRAZE],
-                                  int(bk.params[P_CA_STEPS]), bk.params[P_CA_SWITCH])
-    # status 1: undecided up to tau; the caller predicts again from there
+    tau_c = bk.tlast[i] - now
+    r_c = axpy(tau_c, v, r)
+    if dot(r_c, r_c) < 4.0 * reach * reach:
+        # the pair's last collision was with each other, in this image (any other image
+        # was at least box - reach >= 2 reach away then): search from where it has
+        # cleared the contact, or touch again at once if it is not parting
+        start = nk.separation_start(
+            r_c, v, nk.rotate_axis(ui, wi, tau_c), wi, nk.rotate_axis(uj, wj, tau_c), wj,
+            p.length[i], p.length[j], bk.last_side[i])
+        if start < 0.0:
+            return max(now, now + tau_c), SEARCHED
+        if start == np.inf:
+            return np.inf, SEARCHED  # no rotation: f is linear, moves away for ever
+        tau_start = max(0.0, tau_c + start)
+    tau, status = nk.search_contact(r, v, ui, wi, uj, wj, p.length[i], p.length[j],
+                                    max(lo, tau_start), hi, bk.params[P_GRAZE],
+                                    int(bk.params[P_CA_STEPS]), bk.params[P_CA_SWITCH])
     return now + tau, UNDECIDED if status == 1 else SEARCHED
 
 
@@ -421,9 +435,9 @@ def _predict(p, bk, i, now, update_tree):
     that the crossing brings into reach).
     """
     move_to(p, i, now)
-    best = np.inf
+    best = now + search_horizon(bk.params)
     partner = -1
-    kind = NO_EVENT
+    kind = HORIZON if best < np.inf else NO_EVENT  # nothing found: predict again there
     tally = 0
     cx, cy, cz = _cell_coords(bk, bk.cell[i])
     nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
@@ -546,6 +560,60 @@ def synchronise(p, bk, t):
     bk.now[1] = t
 
 
+@njit(**JIT, inline="always")
+def search_horizon(params):
+    """How far ahead a full prediction searches: ``params[P_HORIZON]``, scaled with the
+    mean free time as ``E^(-1/2)`` from the energy at which it was set; ``inf`` if unset.
+
+    A pair search costs in proportion to the stretch of time it covers, and without a
+    horizon the first pairs of a prediction are searched across their whole
+    bounding-sphere windows, many mean free times long in a dense gas, before any
+    contact is at hand to cut the others short. Correctness does not depend on the
+    value: a particle that finds nothing before its horizon predicts again there (a
+    ``HORIZON`` event), and the stored event stays the earliest with every particle in
+    reach up to its time, which is all that ``_cross`` and ``advance`` rely on.
+    """
+    h = params[P_HORIZON]
+    if not h > 0.0:
+        return np.inf
+    e_ref, e_now = params[P_HORIZON_ENERGY], params[P_ENERGY]
+    if e_ref > 0.0 and e_now > 0.0:
+        return h * math.sqrt(e_ref / e_now)
+    return h
+
+
+def rebase_horizon(p, bk):
+    """The tracked energy has halved since the horizon was set: take the exact energy
+    and rescale the horizon to it, so that the tracked energy (the energy at the last
+    rebase minus every loss since) never sinks into its own round-off, however far one
+    call of ``advance`` cools the gas. Needles only (spheres have no horizon)."""
+
+
+def _rebase_needles(p, bk):
+    prm = bk.params
+    h = search_horizon(prm)
+    e = 0.0
+    for i in range(p.vel.shape[0]):
+        v = row(p.vel, i)
+        w = row(p.angular_velocity, i)
+        e += p.mass[i] * dot(v, v) + p.inertia[i] * dot(w, w)
+    prm[P_ENERGY] = 0.5 * e
+    prm[P_HORIZON] = h
+    prm[P_HORIZON_ENERGY] = 0.5 * e
+
+
+def _rebase_spheres(p, bk):
+    pass
+
+
+@overload(rebase_horizon, jit_options=JIT)
+def _ov_rebase_horizon(p, bk):
+    if _is(p, Needles):
+        return _rebase_needles
+    if _is(p, Spheres):
+        return _rebase_spheres
+
+
 @njit(**JIT)
 def collision_time(params):
     """The TC model's ``t_c`` now: fixed, or scaled with the mean free time as
@@ -599,6 +667,9 @@ def advance(p, bk, t_stop, collision_stop, max_events):
                 ctr[C_TC_ELASTIC] += 1
             loss, vn = collide(p, bk, i, j, e)
             bk.params[P_ENERGY] -= loss
+            if (bk.params[P_HORIZON] > 0.0
+                    and bk.params[P_ENERGY] < 0.5 * bk.params[P_HORIZON_ENERGY]):
+                rebase_horizon(p, bk)
             # the side of f = r_ij . (u_i x u_j) (symmetric in i, j) the pair came from:
             # f' = |u_i x u_j| V.n at the contact, negative on the way in from f > 0
             side = 1.0 if vn <= 0.0 else -1.0
@@ -617,7 +688,9 @@ def advance(p, bk, t_stop, collision_stop, max_events):
                 synchronise(p, bk, t)
                 return REACHED_COLLISIONS
         else:
-            # RECHECK: resume the undecided search from here
+            # RECHECK: resume the undecided search from here; HORIZON: search further
+            if kind == HORIZON:
+                ctr[C_HORIZON] += 1
             _predict(p, bk, i, t, True)
     return EVENT_BUDGET
 
@@ -654,10 +727,13 @@ class EventEngine:
         Simulation time of the initial state.
     collisions : int
         Collisions counted before the initial state (a resumed run).
+    horizon : float
+        Search horizon of full predictions (``search_horizon``), 0 for none; the
+        dynamics class sets it from the mean free time and keeps it scaled with it.
     """
 
     def __init__(self, particles, box, *, restitution, collision_time, graze, time=0.0,
-                 collisions=0):
+                 collisions=0, horizon=0.0):
         n = particles.pos.shape[0]
         self.particles = type(particles)(*[np.array(a, dtype=np.float64) for a in particles])
         box = np.asarray(box, dtype=np.float64)
@@ -687,7 +763,7 @@ class EventEngine:
             tree_time=np.full(2 * leaves, np.inf),
             counters=np.zeros(N_COUNTERS, np.int64),
             params=np.array([restitution, collision_time, graze, 0.0, 0.0,
-                             nk.CA_STEPS, nk.CA_SWITCH], dtype=np.float64),
+                             nk.CA_STEPS, nk.CA_SWITCH, horizon, 0.0], dtype=np.float64),
             now=np.zeros(2),
         )
         self.book.counters[C_COLLISIONS] = collisions
@@ -711,7 +787,8 @@ class EventEngine:
         return {"collisions": int(c[C_COLLISIONS]), "events": int(c[C_EVENTS]),
                 "crossings": int(c[C_CROSSINGS]), "invalidated": int(c[C_INVALID]),
                 "tc_elastic": int(c[C_TC_ELASTIC]), "search_failures": int(c[C_SEARCH_FAIL]),
-                "pair_tests": int(c[C_PAIRS]), "pair_searches": int(c[C_SEARCHES])}
+                "pair_tests": int(c[C_PAIRS]), "pair_searches": int(c[C_SEARCHES]),
+                "horizons": int(c[C_HORIZON])}
 
     def advance(self, time=np.inf, collisions=None, max_events=200_000):
         """Process events towards ``time`` (absolute) or a total collision count.

@@ -240,6 +240,33 @@ def window(r, v, reach):
     return t_in, t_out
 
 
+@njit(**JIT, inline="always")
+def sphere_miss(r, v, reach, span):
+    """Whether two bounding spheres of radius sum ``reach`` (centres ``r`` apart,
+    relative velocity ``v``) stay apart for ``0 <= tau < span``.
+
+    No square root and no division: most candidates of a prediction in a dense gas are
+    apart and either receding, passing wide, or meeting only after the time already
+    found, and are rejected here before ``window`` computes their interval. Conservative
+    in the sense that matters: ``True`` only where ``window`` would also reject, up to the
+    rounding of a tie at ``span`` (a contact at that time is no earlier than the one
+    already found).
+    """
+    c0 = dot(r, r) - reach * reach
+    if not c0 > 0.0:
+        return False  # overlapping or touching now (or NaN: let ``window`` see it)
+    b = dot(r, v)
+    if b >= 0.0:
+        return True  # apart and not closing
+    vv = dot(v, v)
+    disc = b * b - vv * c0
+    if disc <= 0.0:
+        return True  # the line of approach passes outside
+    # they meet at (-b - sqrt(disc)) / vv, which is >= span iff -b - vv span >= sqrt(disc)
+    late = -b - vv * span
+    return late >= 0.0 and late * late >= disc
+
+
 @njit(**JIT)
 def _slab(r, v, n, half_width):
     """Interval of ``tau`` where ``|n . (r + v tau)| <= half_width``; empty as ``(inf, inf)``."""
@@ -331,17 +358,29 @@ def contact_time(r, v, u1, om1, u2, om2, length1, length2, tau_start, tau_end, g
         spinning ``10**6`` times faster than the pair closes crosses the other's line
         ``10**5`` times in one window); the engine searches again from ``tau``.
     """
-    reach = 0.5 * (length1 + length2)
-    t_in, t_out = window(r, v, reach)
+    t_in, t_out = window(r, v, 0.5 * (length1 + length2))
     lo = max(t_in, tau_start)
     hi = min(t_out, tau_end)
     if not lo < hi:
         return np.inf, 0
     t_in, t_out = plane_window(r, v, u1, om1, u2, om2, length1, length2)
-    lo = max(t_in, lo)
-    hi = min(t_out, hi)
+    return search_contact(r, v, u1, om1, u2, om2, length1, length2, max(t_in, lo),
+                          min(t_out, hi), graze, ca_steps, ca_switch)
+
+
+@njit(**JIT)
+def search_contact(r, v, u1, om1, u2, om2, length1, length2, lo, hi, graze,
+                   ca_steps=CA_STEPS, ca_switch=CA_SWITCH):
+    """``contact_time`` inside a window ``[lo, hi)`` that already lies within the
+    bounding-sphere window and the planes-of-rotation window (``window``,
+    ``plane_window``): the engine has both at hand when it gets here, and computing them
+    again cost two square roots and four divisions per search.
+
+    Arguments and results as for ``contact_time``.
+    """
     if not lo < hi:
         return np.inf, 0
+    reach = 0.5 * (length1 + length2)
 
     p1, w1 = rotation_frame(u1, om1)
     p2, w2 = rotation_frame(u2, om2)

@@ -28,31 +28,36 @@ def dynamics(atoms, restitution=1.0, collision_time=0.0, **kw):
                                collision_time=collision_time, progress=False, **kw)
 
 
-def assert_bounded_events(engine, log):
+def assert_bounded_events(engine, log, horizon):
     """The engine's event count against what the recorded trajectories allow: crossings
     at most the cell faces the free flights can reach, and besides them one event per
-    collision, a few invalidated predictions per collision, and one resumption per
-    undecided search."""
+    collision, a few invalidated predictions per collision, one resumption per undecided
+    search, and one new prediction per search horizon reached. ``horizon`` is the
+    engine's search horizon at the start (``eng.search_horizon``), the shortest of the
+    run (it grows as the gas cools): a needle reaches its horizon at most once per
+    horizon of time, since each horizon event predicts afresh."""
     c = engine.counters()
     cell = engine.book.cell_size
     n = len(log.pos)
     assert c["crossings"] <= el.flight_bound(log, cell)
     assert c["invalidated"] <= 5 * c["collisions"] + n
+    assert c["horizons"] <= n * log.t_end / horizon * (1 + 1e-9)
     assert c["events"] <= (c["crossings"] + c["collisions"] + c["invalidated"]
-                           + c["search_failures"])
+                           + c["search_failures"] + c["horizons"])
 
 
 def checked_run(atoms, collisions, t_end=np.inf, restitution=1.0, **kw):
     """Record a run through the engine and check it; returns the log, the check and the
     dynamics object."""
     dyn = dynamics(atoms, restitution, **kw)
+    horizon = eng.search_horizon(dyn.engine.book.params)
     log = el.record(dyn.engine, collisions, t_end=t_end)
     result = el.pass_throughs(log)
     assert result["crossed"] == [], "a pair passed through another"
     assert result["unbounced"] == [], "a colliding pair did not bounce"
     assert result["bounces"] == len(log.times)
     assert_real_contacts(log)
-    assert_bounded_events(dyn.engine, log)
+    assert_bounded_events(dyn.engine, log, horizon)
     return log, result, dyn
 
 
@@ -159,13 +164,14 @@ def test_nearly_parallel_needles_in_general_orientation(angle):
     dyn = dynamics(atoms)
     p = dyn.engine.particles
     e0, m0 = energy(p), (p.mass[:, None] * p.vel).sum(0)
+    horizon = eng.search_horizon(dyn.engine.book.params)
     log = el.record(dyn.engine, 6, t_end=20.0)
     assert log.times[0] == pytest.approx(0.5, rel=1e-12)
     res = el.pass_throughs(log)
     assert res["crossed"] == [] and res["unbounced"] == []
     assert energy(p) == pytest.approx(e0, rel=1e-13)
     np.testing.assert_allclose((p.mass[:, None] * p.vel).sum(0), m0, atol=1e-14)
-    assert_bounded_events(dyn.engine, log)
+    assert_bounded_events(dyn.engine, log, horizon)
 
 
 PARALLEL = {
@@ -222,7 +228,8 @@ def test_parallel_at_the_start_then_colliding():
 # angular speed against translation
 
 
-def test_spinning_needle_a_million_times_faster_than_it_moves():
+@pytest.mark.parametrize("search_horizon", [math.inf, 3.0])
+def test_spinning_needle_a_million_times_faster_than_it_moves(search_horizon):
     """Needle 1 spins at w = 1e6 about z (the centre at rest), needle 2 (along z) crosses
     its plane at y = 0.1 moving at v = 1 along -x: rotation is 1e6 times the rate |v|/L.
     The contact comes when needle 2 enters the disc swept by needle 1 (x = 0.49, after
@@ -230,10 +237,14 @@ def test_spinning_needle_a_million_times_faster_than_it_moves():
     the ~160,000 crossings of the lines away from the rods in its stride. It once gave up
     after 100,000 steps and took that for no contact, letting the needles pass through;
     an undecided search now resumes where it stopped (counted in ``search_failures``).
-    The checker samples 10 points per radian of the relative rotation."""
+    With the default search horizon (3 mean free times, here about 1e-3: the spin makes
+    the theory's collision rate high) the search goes on in stretches of the horizon
+    instead, and must find the same contact. The checker samples 10 points per radian
+    of the relative rotation."""
     atoms = needle_pair((0, 0, 0), (1.2, 0.1, 0.0), X, Z, v2=(-1.0, 0, 0),
                         w1=(0, 0, 1e6))
-    dyn = dynamics(atoms)
+    dyn = dynamics(atoms, search_horizon=search_horizon)
+    horizon = eng.search_horizon(dyn.engine.book.params)
     log = el.record(dyn.engine, 1, t_end=0.75)
     res = el.pass_throughs(log)
     assert res["crossed"] == [] and res["unbounced"] == []
@@ -242,8 +253,12 @@ def test_spinning_needle_a_million_times_faster_than_it_moves():
     enter = 1.2 - math.sqrt(0.25 - 0.01)
     assert len(log.times) == 1
     assert enter <= log.times[0] <= enter + 2 * math.pi / 1e6
-    assert dyn.engine.counters()["search_failures"] >= 1  # it did resume
-    assert_bounded_events(dyn.engine, log)
+    if search_horizon == math.inf:
+        assert horizon == math.inf
+        assert dyn.engine.counters()["search_failures"] >= 1  # it did resume
+    else:
+        assert dyn.engine.counters()["horizons"] >= 100  # it went on in stretches
+    assert_bounded_events(dyn.engine, log, horizon)
 
 
 def first_contact(atoms, t_end):
@@ -638,6 +653,29 @@ def test_entangled_needles_at_n_L3_50():
     assert np.allclose(np.diag(atoms.cell), 3.0)
     log, res, _ = checked_run(atoms, 1000, restitution=0.9)
     assert res["intervals"] > 500_000 and res["roots"] > 1000
+
+
+def test_search_horizon_changes_nothing_but_the_work():
+    """The paper's dense density (n L^3 = 11.6, e = 0.9; 400 needles in 3.26 L) with the
+    search horizon off, at its default (3 mean free times) and forced down to 0.05 mean
+    free times, where needles reach their horizon dozens of times between collisions
+    and predict again: 1200 collisions (6 per needle) recorded and checked each time,
+    and the same collisions in the same order at the same times (to 1e-9; measured
+    1e-12: the runs differ by the round-off of where each search stops, which the
+    chaotic dynamics amplifies collision by collision)."""
+    atoms = needle_gas(400, 11.6, k=6.0, temperature=1.0, seed=5)
+    runs = {}
+    for h in (math.inf, 3.0, 0.05):
+        log, _, dyn = checked_run(atoms.copy(), 1200, restitution=0.9, search_horizon=h)
+        runs[h] = (log, dyn.engine.counters())
+    ref = runs[math.inf][0]
+    assert runs[math.inf][1]["horizons"] == 0
+    assert runs[3.0][1]["horizons"] > 0
+    assert runs[0.05][1]["horizons"] > 5 * runs[0.05][1]["collisions"]
+    for h in (3.0, 0.05):
+        log = runs[h][0]
+        assert log.pairs == ref.pairs
+        np.testing.assert_allclose(log.times, ref.times, rtol=1e-9)
 
 
 @pytest.mark.parametrize("restitution", [1.0, 0.8])
