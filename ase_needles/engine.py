@@ -14,6 +14,9 @@ Design (see ``shared/docs/engine-notes.md``):
   per-particle collision counters: ``O(log N)`` per event and no stale events in the tree.
 - Linked cells at least as large as the interaction range; a particle's prediction looks
   at the 27 cells around it only up to its own next cell crossing, when it predicts again.
+- Needles search a few mean free times ahead only (``search_horizon``), and a prediction
+  searches its pairs in the order of the earliest time each could touch
+  (``finish_scan``), so that the first contact found cuts the other searches short.
 - Times are offsets from a clock that is reset at every sampling point (``synchronise``),
   so long runs do not lose precision in the time variable.
 - The loop (``advance``) runs inside numba and returns a status code, never raises.
@@ -40,7 +43,7 @@ Book = namedtuple(
         "box", "ncell", "cell_size", "cell", "head", "nxt", "prv",
         "coll_time", "coll_kind", "coll_partner", "coll_pcount", "cross_time", "cross_dir",
         "coll_count", "tlast", "last_partner", "last_side", "tree", "tree_time", "counters",
-        "params",
+        "params", "scan_n", "scan_idx", "scan_order", "scan_val",
         "now",
     ],
 )
@@ -175,11 +178,12 @@ def _pair_time_needles(p, bk, i, j, shift, now, horizon):
         if not (lo < hi and hi > 0.0):
             return np.inf, 0
         uj = nk.rotate_axis(row(p.axis, j), wj, dtj)
-        tau, status = nk.search_contact(r, v, ui, wi, uj, wj, p.length[i], p.length[j],
-                                        max(lo, 0.0), hi, bk.params[P_GRAZE],
-                                        int(bk.params[P_CA_STEPS]), bk.params[P_CA_SWITCH])
-        # status 1: undecided up to tau; the caller predicts again from there
-        return now + tau, UNDECIDED if status == 1 else SEARCHED
+        lo = max(lo, 0.0)
+        bound = nk.first_step(r, v, ui, wi, uj, wj, p.length[i], p.length[j], lo,
+                              bk.params[P_CA_SWITCH])
+        if bound < hi:
+            _defer(bk, j, shift, lo, bound, hi, uj)  # searched by finish_scan, earliest first
+        return np.inf, 0
     # the pair that has just collided: its contact may persist, so the windows only
     # bound the search after the separation test
     uj = nk.rotate_axis(row(p.axis, j), wj, dtj)
@@ -202,6 +206,95 @@ def _pair_time_needles(p, bk, i, j, shift, now, horizon):
                                     max(lo, tau_start), hi, bk.params[P_GRAZE],
                                     int(bk.params[P_CA_STEPS]), bk.params[P_CA_SWITCH])
     return now + tau, UNDECIDED if status == 1 else SEARCHED
+
+
+@njit(**JIT, inline="always")
+def _defer(bk, j, shift, lo, bound, hi, uj):
+    """Keep a needle pair for ``finish_scan``: partner, image shift, the search window
+    ``[lo, hi)`` relative to now, the time before which it cannot touch (``bound``), and
+    the partner's axis now."""
+    k = bk.scan_n[0]
+    bk.scan_n[0] = k + 1
+    bk.scan_idx[k] = j
+    bk.scan_order[k] = k
+    val = bk.scan_val
+    val[k, 0] = shift[0]
+    val[k, 1] = shift[1]
+    val[k, 2] = shift[2]
+    val[k, 3] = bound
+    val[k, 4] = hi
+    val[k, 5] = uj[0]
+    val[k, 6] = uj[1]
+    val[k, 7] = uj[2]
+    val[k, 8] = lo
+
+
+def finish_scan(p, bk, i, now, best, partner, kind, tally):
+    """Complete a scan of cells for ``i``: search the pairs that ``pair_time`` deferred
+    (needles) and return the updated ``(best, partner, kind, tally)`` as ``_scan_cell``
+    does; nothing to do for spheres."""
+
+
+def _finish_needles(p, bk, i, now, best, partner, kind, tally):
+    n = bk.scan_n[0]
+    if n == 0:
+        return best, partner, kind, tally
+    bk.scan_n[0] = 0
+    order = bk.scan_order
+    val = bk.scan_val
+    # the earliest possible contacts first (insertion sort: a few dozen pairs), so that
+    # the first searches set the time that cuts the later ones short or makes them moot
+    for a in range(1, n):
+        k = order[a]
+        key = val[k, 3]
+        b = a - 1
+        while b >= 0 and val[order[b], 3] > key:
+            order[b + 1] = order[b]
+            b -= 1
+        order[b + 1] = k
+    ui = row(p.axis, i)
+    wi = row(p.angular_velocity, i)
+    graze = bk.params[P_GRAZE]
+    ca_steps = int(bk.params[P_CA_STEPS])
+    ca_switch = bk.params[P_CA_SWITCH]
+    for q in range(n):
+        k = order[q]
+        if not now + val[k, 3] < best:
+            break  # this and every later pair cannot touch before the time found
+        j = bk.scan_idx[k]
+        r, v, _ = _relative(p, i, j, (val[k, 0], val[k, 1], val[k, 2]), now)
+        tau, status = nk.search_contact(
+            r, v, ui, wi, (val[k, 5], val[k, 6], val[k, 7]), row(p.angular_velocity, j),
+            p.length[i], p.length[j], val[k, 8], min(val[k, 4], best - now), graze,
+            ca_steps, ca_switch)
+        tally += 1 << 20
+        t = now + tau
+        if status == 1:
+            tally += 1 << 40
+        if t < best:
+            best = t
+            if status == 1:
+                # undecided up to t: predict again from there
+                partner = -1
+                kind = RECHECK
+            else:
+                partner = j
+                kind = COLLISION
+    return best, partner, kind, tally
+
+
+def _finish_spheres(p, bk, i, now, best, partner, kind, tally):
+    return best, partner, kind, tally
+
+
+# not inlined: numba's IR inlining of this function (it reassigns its arguments) into
+# ``_predict`` lost the update of ``partner`` before ``_set_collision``, measured
+@overload(finish_scan, jit_options=JIT)
+def _ov_finish_scan(p, bk, i, now, best, partner, kind, tally):
+    if _is(p, Needles):
+        return _finish_needles
+    if _is(p, Spheres):
+        return _finish_spheres
 
 
 def _pair_time_spheres(p, bk, i, j, shift, now, horizon):
@@ -432,7 +525,9 @@ def _predict(p, bk, i, now, update_tree):
 
     The collision search is not cut at the crossing: a crossing does not change the
     motion, so what is found here stays valid across it (``_cross`` only adds the cells
-    that the crossing brings into reach).
+    that the crossing brings into reach). It is cut at the search horizon: with nothing
+    found before it, the stored event is a ``HORIZON`` at that time, when ``i`` predicts
+    again.
     """
     move_to(p, i, now)
     best = now + search_horizon(bk.params)
@@ -450,6 +545,7 @@ def _predict(p, bk, i, now, update_tree):
                 best, partner, kind, tally = _scan_cell(
                     p, bk, i, _cell_flat(bk, x, y, z), (sx, sy, sz), now, best, partner,
                     kind, tally)
+    best, partner, kind, tally = finish_scan(p, bk, i, now, best, partner, kind, tally)
     _count(bk, tally)
     _set_collision(bk, i, best, partner, kind)
     bk.cross_time[i], bk.cross_dir[i] = _crossing(p, bk, i, now)
@@ -463,7 +559,8 @@ def _cross(p, bk, i, now):
     brings into reach.
 
     Invariant: a particle's stored collision is the earliest with every particle in its
-    27 cells, over the whole future of free flight (up to that collision). A crossing
+    27 cells, over the whole future of free flight up to that collision (or up to its
+    search horizon, stored as a ``HORIZON`` event). A crossing
     changes no motion, so the predictions with the cells that stay in reach stand; the
     new layer of 9 cells is searched up to the stored collision, which is the horizon of
     this particle's predictions anyway (at that time it predicts again in full). A stale
@@ -514,6 +611,7 @@ def _cross(p, bk, i, now):
             best, partner, kind, tally = _scan_cell(
                 p, bk, i, _cell_flat(bk, x, y, z), (sx, sy, sz), now, best, partner, kind,
                 tally)
+    best, partner, kind, tally = finish_scan(p, bk, i, now, best, partner, kind, tally)
     _count(bk, tally)
     if best < bk.coll_time[i]:
         _set_collision(bk, i, best, partner, kind)
@@ -765,6 +863,11 @@ class EventEngine:
             params=np.array([restitution, collision_time, graze, 0.0, 0.0,
                              nk.CA_STEPS, nk.CA_SWITCH, horizon, 0.0], dtype=np.float64),
             now=np.zeros(2),
+            # the needle pairs of one scan of cells waiting for their search (finish_scan)
+            scan_n=np.zeros(1, np.int64),
+            scan_idx=np.zeros(n if isinstance(particles, Needles) else 1, np.int64),
+            scan_order=np.zeros(n if isinstance(particles, Needles) else 1, np.int64),
+            scan_val=np.zeros((n if isinstance(particles, Needles) else 1, 9)),
         )
         self.book.counters[C_COLLISIONS] = collisions
         self.particles.pos[:] %= box

@@ -253,18 +253,14 @@ def sphere_miss(r, v, reach, span):
     already found).
     """
     c0 = dot(r, r) - reach * reach
-    if not c0 > 0.0:
-        return False  # overlapping or touching now (or NaN: let ``window`` see it)
     b = dot(r, v)
-    if b >= 0.0:
-        return True  # apart and not closing
     vv = dot(v, v)
     disc = b * b - vv * c0
-    if disc <= 0.0:
-        return True  # the line of approach passes outside
     # they meet at (-b - sqrt(disc)) / vv, which is >= span iff -b - vv span >= sqrt(disc)
     late = -b - vv * span
-    return late >= 0.0 and late * late >= disc
+    # apart now, and receding, or passing wide, or meeting late; bitwise, without
+    # branches: which way each candidate goes is unpredictable
+    return (c0 > 0.0) & ((b >= 0.0) | (disc <= 0.0) | ((late >= 0.0) & (late * late >= disc)))
 
 
 @njit(**JIT)
@@ -366,6 +362,36 @@ def contact_time(r, v, u1, om1, u2, om2, length1, length2, tau_start, tau_end, g
     t_in, t_out = plane_window(r, v, u1, om1, u2, om2, length1, length2)
     return search_contact(r, v, u1, om1, u2, om2, length1, length2, max(t_in, lo),
                           min(t_out, hi), graze, ca_steps, ca_switch)
+
+
+@njit(**JIT)
+def first_step(r, v, u1, om1, u2, om2, length1, length2, lo, ca_switch=CA_SWITCH):
+    """Where ``search_contact`` started at ``lo`` takes its first step to: no contact
+    comes before it. ``inf`` if the pair does not move relative to itself.
+
+    The engine takes this step for every pair before it searches any (it costs one
+    evaluation of the rods' distance), and then searches the pairs in the order of it,
+    so that the earliest contacts come first and cut the searches of the others short,
+    or make them unnecessary.
+    """
+    w1 = norm(om1)
+    w2 = norm(om2)
+    vmax = norm(v) + 0.5 * (length1 * w1 + length2 * w2)
+    if vmax == 0.0:
+        return np.inf
+    near = ca_switch * 0.5 * (length1 + length2)
+    if lo == 0.0:
+        # most pairs that get here overlap now: the axes are at hand, no trigonometry
+        gap = segment_distance(r, u1, u2, 0.5 * length1, 0.5 * length2)
+    else:
+        p1, w1 = rotation_frame(u1, om1)
+        p2, w2 = rotation_frame(u2, om2)
+        a, b, _, _ = _axes_at(lo, u1, p1, w1, u2, p2, w2)
+        gap = segment_distance(axpy(lo, v, r), a, b, 0.5 * length1, 0.5 * length2)
+    if gap <= near:
+        return lo
+    # as in search_contact: half the switch distance kept in hand
+    return lo + (gap - 0.5 * near) / vmax
 
 
 @njit(**JIT)
