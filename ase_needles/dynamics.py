@@ -30,8 +30,11 @@ from .scene import scene_kind
 COLLISION_TIME_FRACTION = 1e-3
 #: default smallest step of the needle contact search (see ``needle_kernels``)
 DEFAULT_GRAZE = 1e-9
-#: how far ahead a needle's full prediction searches, in mean free times (``search_horizon``)
-HORIZON_MEAN_FREE_TIMES = 3.0
+#: how far ahead a needle's full prediction searches, in mean free times (``search_horizon``);
+#: measured (median collisions/s, CPU time): dense scene 19,400 at 0.75, 21,000 at 1,
+#: 25,000 at 1.5, 23,400 at 2, 23,000 at 3, 15,000 at 5 (no horizon: 21,000); the moderate
+#: scene the same from 1.5 to 3 within the noise (60,000 to 71,000)
+HORIZON_MEAN_FREE_TIMES = 2.0
 #: events processed between returns to Python (progress, Ctrl-C)
 EVENT_BUDGET = 500_000
 #: collisions per particle per mean free time beyond which a run is stopped as collapsed
@@ -117,8 +120,9 @@ class EventDrivenDynamics(MolecularDynamics):
         How far ahead, in mean free times, a needle's full prediction searches for
         contacts; a needle that finds none predicts again then. Speed only: the dynamics
         is the same for every value (``inf``: no horizon, each pair is searched over its
-        whole bounding-sphere window). The default, 3, was measured fastest on the
-        paper's dense scene (README, "The engine").
+        whole bounding-sphere window). The default, 2, was measured among the fastest
+        on the paper's dense scene, with the moderate one indifferent
+        (``HORIZON_MEAN_FREE_TIMES``).
     append_trajectory : bool
         Append to an existing trajectory (a resumed run) instead of replacing it; the
         initial state, which is the file's last frame, is then not written again.

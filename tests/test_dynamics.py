@@ -277,3 +277,27 @@ def test_collapse_stops_with_a_clear_error(monkeypatch):
         dyn.run(1)
     assert atoms.info["time"] == dyn.get_time() < 50.0  # the state is handed over
     assert np.all(np.isfinite(atoms.get_velocities()))
+
+
+def test_search_horizon_follows_the_energy():
+    """The needle search horizon is a fixed number of mean free times: the engine scales
+    it as ``E^(-1/2)`` with the energy it tracks, and re-bases that energy on the exact
+    sum over the velocities each time it has halved, so that the running total of
+    losses never sinks into its own round-off. 300 needles at e = 0.5 cooled by a factor
+    ~1e3 within one event budget: the horizon is its start value times
+    ``sqrt(E0 / E)``, and the tracked energy the exact one, to round-off."""
+    from ase_needles import engine as eng
+
+    dyn = EventDrivenDynamics(needle_gas(300, 0.5, seed=5), 1.0, restitution=0.5)
+    params = dyn.engine.book.params
+    start = dyn._energy_of_engine()
+    h0 = eng.search_horizon(params)
+    assert h0 == pytest.approx(2.0 * dyn._mean_free_time, rel=1e-15)
+    dyn.engine.advance(collisions=15000, max_events=10**8)
+    exact = dyn._energy_of_engine()
+    assert exact < 1e-2 * start
+    assert params[eng.P_HORIZON_ENERGY] < 2 * exact  # re-based since it last halved
+    assert abs(params[eng.P_ENERGY] - exact) <= 1e-12 * exact
+    assert eng.search_horizon(params) == pytest.approx(h0 * math.sqrt(start / exact),
+                                                       rel=1e-9)
+    assert dyn.statistics()["horizons"] > 0

@@ -18,7 +18,7 @@ from twobody import needle_pair
 
 from ase_needles import EventDrivenDynamics, needle_gas, theory
 from ase_needles import engine as eng
-from ase_needles.dynamics import mean_free_time
+from ase_needles.dynamics import HORIZON_MEAN_FREE_TIMES, mean_free_time
 
 X, Y, Z = (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)
 
@@ -228,7 +228,7 @@ def test_parallel_at_the_start_then_colliding():
 # angular speed against translation
 
 
-@pytest.mark.parametrize("search_horizon", [math.inf, 3.0])
+@pytest.mark.parametrize("search_horizon", [math.inf, HORIZON_MEAN_FREE_TIMES])
 def test_spinning_needle_a_million_times_faster_than_it_moves(search_horizon):
     """Needle 1 spins at w = 1e6 about z (the centre at rest), needle 2 (along z) crosses
     its plane at y = 0.1 moving at v = 1 along -x: rotation is 1e6 times the rate |v|/L.
@@ -237,7 +237,7 @@ def test_spinning_needle_a_million_times_faster_than_it_moves(search_horizon):
     the ~160,000 crossings of the lines away from the rods in its stride. It once gave up
     after 100,000 steps and took that for no contact, letting the needles pass through;
     an undecided search now resumes where it stopped (counted in ``search_failures``).
-    With the default search horizon (3 mean free times, here about 1e-3: the spin makes
+    With the default search horizon (2 mean free times, here about 5e-4: the spin makes
     the theory's collision rate high) the search goes on in stretches of the horizon
     instead, and must find the same contact. The checker samples 10 points per radian
     of the relative rotation."""
@@ -657,7 +657,7 @@ def test_entangled_needles_at_n_L3_50():
 
 def test_search_horizon_changes_nothing_but_the_work():
     """The paper's dense density (n L^3 = 11.6, e = 0.9; 400 needles in 3.26 L) with the
-    search horizon off, at its default (3 mean free times) and forced down to 0.05 mean
+    search horizon off, at its default (2 mean free times) and forced down to 0.05 mean
     free times, where needles reach their horizon dozens of times between collisions
     and predict again: 1200 collisions (6 per needle) recorded and checked each time,
     and the same collisions in the same order at the same times (to 1e-9; measured
@@ -665,14 +665,14 @@ def test_search_horizon_changes_nothing_but_the_work():
     chaotic dynamics amplifies collision by collision)."""
     atoms = needle_gas(400, 11.6, k=6.0, temperature=1.0, seed=5)
     runs = {}
-    for h in (math.inf, 3.0, 0.05):
+    for h in (math.inf, HORIZON_MEAN_FREE_TIMES, 0.05):
         log, _, dyn = checked_run(atoms.copy(), 1200, restitution=0.9, search_horizon=h)
         runs[h] = (log, dyn.engine.counters())
     ref = runs[math.inf][0]
     assert runs[math.inf][1]["horizons"] == 0
-    assert runs[3.0][1]["horizons"] > 0
+    assert runs[HORIZON_MEAN_FREE_TIMES][1]["horizons"] > 0
     assert runs[0.05][1]["horizons"] > 5 * runs[0.05][1]["collisions"]
-    for h in (3.0, 0.05):
+    for h in (HORIZON_MEAN_FREE_TIMES, 0.05):
         log = runs[h][0]
         assert log.pairs == ref.pairs
         np.testing.assert_allclose(log.times, ref.times, rtol=1e-9)
