@@ -240,6 +240,29 @@ def window(r, v, reach):
     return t_in, t_out
 
 
+@njit(**JIT, inline="always")
+def sphere_miss(r, v, reach, span):
+    """Whether two bounding spheres of radius sum ``reach`` (centres ``r`` apart,
+    relative velocity ``v``) stay apart for ``0 <= tau < span``.
+
+    No square root and no division: most candidates of a prediction in a dense gas are
+    apart and either receding, passing wide, or meeting only after the time already
+    found, and are rejected here before ``window`` computes their interval. Conservative
+    in the sense that matters: ``True`` only where ``window`` would also reject, up to the
+    rounding of a tie at ``span`` (a contact at that time is no earlier than the one
+    already found).
+    """
+    c0 = dot(r, r) - reach * reach
+    b = dot(r, v)
+    vv = dot(v, v)
+    disc = b * b - vv * c0
+    # they meet at (-b - sqrt(disc)) / vv, which is >= span iff -b - vv span >= sqrt(disc)
+    late = -b - vv * span
+    # apart now, and receding, or passing wide, or meeting late; bitwise, without
+    # branches: which way each candidate goes is unpredictable
+    return (c0 > 0.0) & ((b >= 0.0) | (disc <= 0.0) | ((late >= 0.0) & (late * late >= disc)))
+
+
 @njit(**JIT)
 def _slab(r, v, n, half_width):
     """Interval of ``tau`` where ``|n . (r + v tau)| <= half_width``; empty as ``(inf, inf)``."""
@@ -331,17 +354,59 @@ def contact_time(r, v, u1, om1, u2, om2, length1, length2, tau_start, tau_end, g
         spinning ``10**6`` times faster than the pair closes crosses the other's line
         ``10**5`` times in one window); the engine searches again from ``tau``.
     """
-    reach = 0.5 * (length1 + length2)
-    t_in, t_out = window(r, v, reach)
+    t_in, t_out = window(r, v, 0.5 * (length1 + length2))
     lo = max(t_in, tau_start)
     hi = min(t_out, tau_end)
     if not lo < hi:
         return np.inf, 0
     t_in, t_out = plane_window(r, v, u1, om1, u2, om2, length1, length2)
-    lo = max(t_in, lo)
-    hi = min(t_out, hi)
+    return search_contact(r, v, u1, om1, u2, om2, length1, length2, max(t_in, lo),
+                          min(t_out, hi), graze, ca_steps, ca_switch)
+
+
+@njit(**JIT)
+def first_step(r, v, u1, om1, u2, om2, length1, length2, lo, ca_switch=CA_SWITCH):
+    """Where ``search_contact`` started at ``lo`` takes its first step to: no contact
+    comes before it. ``inf`` if the pair does not move relative to itself.
+
+    The engine takes this step for every pair before it searches any (it costs one
+    evaluation of the rods' distance), and then searches the pairs in the order of it,
+    so that the earliest contacts come first and cut the searches of the others short,
+    or make them unnecessary.
+    """
+    w1 = norm(om1)
+    w2 = norm(om2)
+    vmax = norm(v) + 0.5 * (length1 * w1 + length2 * w2)
+    if vmax == 0.0:
+        return np.inf
+    near = ca_switch * 0.5 * (length1 + length2)
+    if lo == 0.0:
+        # most pairs that get here overlap now: the axes are at hand, no trigonometry
+        gap = segment_distance(r, u1, u2, 0.5 * length1, 0.5 * length2)
+    else:
+        p1, w1 = rotation_frame(u1, om1)
+        p2, w2 = rotation_frame(u2, om2)
+        a, b, _, _ = _axes_at(lo, u1, p1, w1, u2, p2, w2)
+        gap = segment_distance(axpy(lo, v, r), a, b, 0.5 * length1, 0.5 * length2)
+    if gap <= near:
+        return lo
+    # as in search_contact: half the switch distance kept in hand
+    return lo + (gap - 0.5 * near) / vmax
+
+
+@njit(**JIT)
+def search_contact(r, v, u1, om1, u2, om2, length1, length2, lo, hi, graze,
+                   ca_steps=CA_STEPS, ca_switch=CA_SWITCH):
+    """``contact_time`` inside a window ``[lo, hi)`` that already lies within the
+    bounding-sphere window and the planes-of-rotation window (``window``,
+    ``plane_window``): the engine has both at hand when it gets here, and computing them
+    again cost two square roots and four divisions per search.
+
+    Arguments and results as for ``contact_time``.
+    """
     if not lo < hi:
         return np.inf, 0
+    reach = 0.5 * (length1 + length2)
 
     p1, w1 = rotation_frame(u1, om1)
     p2, w2 = rotation_frame(u2, om2)
