@@ -4,7 +4,9 @@ For every setting of a knob (one knob varied at a time, the others at their defa
 
 - **speed**: collisions per second on an elastic needle gas (``N = 2000``,
   ``n L^3 = 0.72``, ``k = 6``, seed 1), 200,000 collisions after a warm-up, timed in five
-  rounds interleaved across the settings of the knob (median round);
+  rounds interleaved across the settings of the knob (median round); and the same on a
+  dense gas (``N = 4000`` at the paper's ``n L^3 = 11.6``, 50,000 collisions), where the
+  search horizon and the first stage of the search matter most;
 - **energy drift per collision** in that elastic run, ``|E - E0| / E0`` over the
   collisions (round-off is about 1e-17 per collision);
 - **collision frequency** of that run against the exact ideal-gas value
@@ -55,7 +57,10 @@ KNOBS = {
     "graze": ([1e-12, 1e-9, 1e-6, 1e-4, 1e-2, 1e-1], dyn_module.DEFAULT_GRAZE),
     "ca_steps": ([0, 4, 16, 64], nk.CA_STEPS),
     "ca_switch": ([0.01, 0.05, 0.2, 0.5], nk.CA_SWITCH),
+    "search_horizon": ([0.5, 1.0, 2.0, 5.0, math.inf], dyn_module.HORIZON_MEAN_FREE_TIMES),
 }
+#: the speed scenes: (N, n L^3) of the elastic gas
+MODERATE, DENSE = (2000, DENSITY), (4000, 11.6)
 #: TC settings: None (off, the default), fixed t_c in initial mean free times, or
 #: ("adaptive", fraction of the current mean free time)
 COOLING_SEEDS = (1, 2, 3, 4)
@@ -84,11 +89,13 @@ def configure(dyn, knob, value):
         params[eng.P_CA_STEPS] = float(value)
     elif knob == "ca_switch":
         params[eng.P_CA_SWITCH] = float(value)
+    elif knob == "search_horizon":
+        dyn.search_horizon = float(value)  # the engine takes it at the next advance
     else:
         raise ValueError(f"unknown knob {knob!r}")
 
 
-def elastic_runs(knob, settings, collisions, warmup, rounds):
+def elastic_runs(knob, settings, collisions, warmup, rounds, scene=MODERATE):
     """Speed, energy drift per collision and collision frequency against the theory, for
     every setting of one knob on the same elastic gas.
 
@@ -97,8 +104,9 @@ def elastic_runs(knob, settings, collisions, warmup, rounds):
     of the machine's load during the measurement falls on all settings alike.
     """
     runs = []
+    n, density = scene
     for v in settings:
-        atoms = needle_gas(2000, DENSITY, seed=1)
+        atoms = needle_gas(n, density, seed=1)
         dyn = EventDrivenDynamics(atoms, 1.0, restitution=1.0, progress=False)
         configure(dyn, knob, v)
         dyn.run_until(collisions=warmup)
@@ -115,8 +123,7 @@ def elastic_runs(knob, settings, collisions, warmup, rounds):
     for run in runs:
         dyn, done = run["dyn"], run["dyn"].collisions - run["c0"]
         t_tr, t_rot = temperatures(run["atoms"])
-        expected = theory.collision_frequency(t_tr, t_rot, density=DENSITY) * len(
-            run["atoms"]) / 2.0
+        expected = theory.collision_frequency(t_tr, t_rot, density=density) * n / 2.0
         measured = done / (dyn.get_time() - run["t0"])
         out.append(dict(rate=float(np.median(run["rates"])),
                         drift=abs(dyn._energy_of_engine() - run["e0"]) / run["e0"] / done,
@@ -177,15 +184,18 @@ def label(setting):
 
 
 def knob_table(knob, rows, default):
-    head = (f"| {knob} | collisions/s | rel. to default | energy drift / collision | "
-            "collision frequency vs theory | missed / 10^4 (e = 1, 0.8) | "
-            "spurious / 10^4 (e = 1, 0.8) |\n|---|---|---|---|---|---|---|")
+    head = (f"| {knob} | collisions/s | rel. to default | dense: collisions/s (rel.) | "
+            "energy drift / collision | collision frequency vs theory | "
+            "missed / 10^4 (e = 1, 0.8) | spurious / 10^4 (e = 1, 0.8) |\n"
+            "|---|---|---|---|---|---|---|---|")
     base = next(r for v, r in rows if v == default)["rate"]
+    dense_base = next(r for v, r in rows if v == default)["dense_rate"]
     lines = [head]
     for v, r in rows:
         name = f"**{v:g}** (default)" if v == default else f"{v:g}"
         lines.append(
-            f"| {name} | {r['rate']:,.0f} | {r['rate'] / base:.2f} | {r['drift']:.1e} | "
+            f"| {name} | {r['rate']:,.0f} | {r['rate'] / base:.2f} | "
+            f"{r['dense_rate']:,.0f} ({r['dense_rate'] / dense_base:.2f}) | {r['drift']:.1e} | "
             f"{100 * r['freq']:+.2f}% ± {100 * r['freq_err']:.2f}% | "
             f"{r['missed_1']:.1f}, {r['missed_08']:.1f} | "
             f"{r['spurious_1']:.1f}, {r['spurious_08']:.1f} |")
@@ -217,14 +227,26 @@ def plot(knob_rows, tc_rows, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(knob_rows) + 1, figsize=(4.2 * (len(knob_rows) + 1), 3.6))
+    fig, grid = plt.subplots(2, 3, figsize=(13, 7.5))
+    axes = grid.ravel()[:len(knob_rows) + 1]
+    for spare in grid.ravel()[len(knob_rows) + 1:]:
+        fig.delaxes(spare)
     for ax, (knob, (rows, default)) in zip(axes[:-1], knob_rows.items(), strict=True):
-        x = [max(v, 0.5) if knob == "ca_steps" else v for v, _ in rows]
-        ax.plot(x, [r["rate"] for _, r in rows], "o-", color="C0")
+        # a log axis cannot show 0 or inf: draw them at the ends and say so
+        finite = [v for v, _ in rows if 0 < v < math.inf]
+        ends = {0: min(finite) / 2, math.inf: max(finite) * 2}
+        x = [ends.get(v, v) for v, _ in rows]
+        note = ", ".join(f"{v:g} drawn at {ends[v]:g}" for v, _ in rows if v in ends)
+        ax.plot(x, [r["rate"] for _, r in rows], "o-", color="C0", label="moderate")
+        ax.plot(x, [r["dense_rate"] for _, r in rows], "^-", color="C4", label="dense")
         ax.set_xscale("log")
-        ax.set_xlabel(knob + (" (0 drawn at 0.5)" if knob == "ca_steps" else ""))
+        ax.set_xticks(x, [f"{v:g}" for v, _ in rows])
+        ax.minorticks_off()
+        ax.set_xlabel(knob + (f" ({note})" if note else ""))
         ax.set_ylabel("collisions / s", color="C0")
-        ax.axvline(max(default, 0.5), color="0.7", ls=":")
+        ax.set_ylim(bottom=0)
+        ax.axvline(ends.get(default, default), color="0.7", ls=":")
+        ax.legend(fontsize=8, loc="lower left")
         twin = ax.twinx()
         twin.plot(x, [r["missed_1"] + r["missed_08"] for _, r in rows], "s--", color="C3")
         twin.set_ylabel("missed collisions / 10^4", color="C3")
@@ -267,7 +289,10 @@ def main(argv=None):
     for knob, (settings, default) in KNOBS.items():
         rows = []
         speeds = elastic_runs(knob, settings, collisions, warmup=4000, rounds=5)
-        for v, r in zip(settings, speeds, strict=True):
+        dense = elastic_runs(knob, settings, collisions // 4, warmup=8000, rounds=5,
+                             scene=DENSE)
+        for v, r, d in zip(settings, speeds, dense, strict=True):
+            r["dense_rate"] = d["rate"]
             for e, key in ((1.0, "1"), (0.8, "08")):
                 c = checked_run(knob, v, e, checked)
                 r[f"missed_{key}"], r[f"spurious_{key}"] = c["missed"], c["spurious"]
