@@ -26,8 +26,8 @@ ORTHONORMAL_TOLERANCE = 1e-9
 SYMBOL = "X"
 
 
-def needle_gas(n, density, *, length=1.0, mass=1.0, k=6.0, temperature=1.0,
-               rot_temperature=None, seed=None):
+def needle_gas(n, density=None, *, side=None, length=1.0, mass=1.0, k=6.0,
+               temperature=1.0, rot_temperature=None, seed=None):
     """A homogeneous, isotropic gas of ``n`` needles in a cubic periodic box.
 
     Parameters
@@ -36,6 +36,11 @@ def needle_gas(n, density, *, length=1.0, mass=1.0, k=6.0, temperature=1.0,
         Number of needles.
     density : float
         Reduced number density ``n L^3``; the box side is ``length * (n/density)**(1/3)``.
+    side : float
+        The box side instead of the density (give one of the two). A box given as
+        ``n / side**3`` comes back from the cube root an ulp or two off ``side``: a box
+        of 12 L becomes 11.999999999999998 L and the engine's cells, which may not be
+        shorter than a needle, drop from 12 to 11 a side.
     length, mass : float
         Needle length ``L`` and mass ``m``.
     k : float
@@ -57,7 +62,13 @@ def needle_gas(n, density, *, length=1.0, mass=1.0, k=6.0, temperature=1.0,
         instantaneous temperatures equal the requested ones exactly.
     """
     _require_positive("n", n)
-    _require_positive("density", density)
+    if (density is None) == (side is None):
+        raise ValueError(f"give one of density and side, got density={density!r}, "
+                         f"side={side!r}")
+    if density is not None:
+        _require_positive("density", density)
+    else:
+        _require_positive("side", side)
     _require_positive("length", length)
     _require_positive("mass", mass)
     if not (k >= 2.0 and math.isfinite(k)):
@@ -67,7 +78,7 @@ def needle_gas(n, density, *, length=1.0, mass=1.0, k=6.0, temperature=1.0,
     _require_nonnegative("temperature", temperature)
     _require_nonnegative("rot_temperature", rot_temperature)
     rng = np.random.default_rng(seed)
-    side = length * (n / density) ** (1.0 / 3.0)
+    side = length * (n / density) ** (1.0 / 3.0) if side is None else float(side)
     inertia = mass * length**2 / (2.0 * k)
 
     positions = _spatial_order(rng.uniform(0.0, side, size=(n, 3)), side, length)

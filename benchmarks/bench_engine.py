@@ -58,7 +58,7 @@ def main(argv=None):
     scenes = [
         ("needles N=10000 nL^3=0.72 e=0.8", needle_gas(10_000, 0.72, seed=1), 0.8, 2, 1),
         ("dense needles N=20000 nL^3=11.6 e=0.9",
-         needle_gas(20_000, 20_000 / 12.0**3, k=6.0, temperature=1.0, seed=1), 0.9, 1, 4),
+         needle_gas(20_000, side=12.0, k=6.0, temperature=1.0, seed=1), 0.9, 1, 4),
         ("spheres N=32000 phi=0.30 e=1", sphere_gas(32_000, 0.30, seed=1), 1.0, 2, 1),
     ]
     peers = {"needles": ("DynamO", 2500.0), "spheres": ("Smallenburg EDMD", 450_000.0)}

@@ -59,7 +59,7 @@ from ase_needles.analysis import (  # noqa: E402
 
 
 def simulate(n, side, restitution, collisions, every, out, seed):
-    atoms = needle_gas(n, n / side**3, k=6.0, temperature=1.0, seed=seed)
+    atoms = needle_gas(n, side=side, k=6.0, temperature=1.0, seed=seed)
     dyn = EventDrivenDynamics(atoms, 1.0, restitution=restitution,
                               trajectory=f"{out}.extxyz")
     start = time.perf_counter()

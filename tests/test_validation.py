@@ -219,6 +219,25 @@ def test_needle_gas_rejects_non_positive_density(density):
         needle_gas(10, density)
 
 
+def test_needle_gas_box_by_side_is_exact():
+    """A box given by its side is that side to the bit (through the density, 12 L comes
+    back an ulp short, and the engine's cells of at least a needle drop to 11 a side)."""
+    atoms = needle_gas(2000, side=12.0, seed=1)
+    assert np.all(np.diag(atoms.cell) == 12.0)
+    assert np.all((atoms.positions >= 0) & (atoms.positions < 12.0))
+    dyn = EventDrivenDynamics(atoms, 1.0, restitution=1.0, progress=False)
+    assert np.all(dyn.engine.book.ncell == 12)
+    by_density = needle_gas(2000, 2000 / 12.0**3, seed=1)
+    assert np.diag(by_density.cell)[0] == pytest.approx(12.0, rel=1e-15)
+
+
+@pytest.mark.parametrize("kw", [{}, {"density": 1.0, "side": 5.0}, {"side": 0.0},
+                                {"side": -2.0}, {"side": math.nan}])
+def test_needle_gas_wants_one_of_density_and_side(kw):
+    with pytest.raises(ValueError, match="side"):
+        needle_gas(10, **kw)
+
+
 @pytest.mark.parametrize("phi", [0.46, 0.5, 0.0, -0.1, math.nan])
 def test_sphere_gas_rejects_packing_fraction(phi):
     with pytest.raises(ValueError, match="packing_fraction"):
