@@ -197,12 +197,13 @@ class EventDrivenDynamics(MolecularDynamics):
     def _sync_atoms(self):
         """Write the engine's synchronised state into ``atoms``."""
         p = self.engine.particles
+        back = self.engine.in_caller_order  # the engine may keep its own labels
         a = self.atoms
-        a.set_positions(p.pos, apply_constraint=False)
-        a.set_momenta(p.vel * p.mass[:, None], apply_constraint=False)
+        a.set_positions(back(p.pos), apply_constraint=False)
+        a.set_momenta(back(p.vel * p.mass[:, None]), apply_constraint=False)
         if self.kind == "needles":
-            a.set_array("axis", p.axis.copy())
-            a.set_array("angular_velocity", p.angular_velocity.copy())
+            a.set_array("axis", back(p.axis))
+            a.set_array("angular_velocity", back(p.angular_velocity))
         a.info["time"] = self.engine.time
         a.info["collisions"] = self.engine.collisions
         a.info["restitution"] = self.restitution

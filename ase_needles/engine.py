@@ -626,6 +626,103 @@ def advance(p, bk, t_stop, collision_stop, max_events):
 # the Python-side handle
 
 
+#: Scenes of at least this many particles are relabelled in spatial order when the engine
+#: is built. The cell searches visit a particle's neighbours in the 27 cells around it; in
+#: the user's labelling those sit anywhere in the arrays, and once the arrays outgrow the
+#: caches every candidate is a cache miss (measured on spheres, ``phi = 0.3``: a full
+#: prediction costs 1.4 us in random order against 0.7 us in cell order at ``N = 32000``).
+#: Smaller scenes fit in cache and keep the user's labels, so their engine arrays read in
+#: the user's order.
+SORT_MIN_PARTICLES = 4096
+
+
+def _spread_bits(x):
+    """The 21 low bits of each integer of ``x`` spaced three apart (for a Morton code)."""
+    x = np.asarray(x, dtype=np.uint64) & np.uint64(0x1FFFFF)
+    out = np.zeros_like(x)
+    for b in range(21):
+        out |= ((x >> np.uint64(b)) & np.uint64(1)) << np.uint64(3 * b)
+    return out
+
+
+def spatial_order(pos, cell_size, ncell):
+    """Permutation that lists particles cell by cell, the cells along a Morton curve.
+
+    Parameters
+    ----------
+    pos : ndarray (n, 3)
+        Positions wrapped into the box.
+    cell_size, ncell : ndarray (3,)
+        The engine's linked cells.
+
+    Returns
+    -------
+    ndarray (n,) of int64
+        ``order[k]`` is the particle that gets label ``k``. Cells close in space get close
+        labels in every direction (a cell-by-cell raster keeps only the ``x`` neighbours
+        close), and the particles of one cell keep their relative order.
+    """
+    c = np.clip(np.floor(pos / cell_size).astype(np.int64), 0, np.asarray(ncell) - 1)
+    key = (_spread_bits(c[:, 0]) | (_spread_bits(c[:, 1]) << np.uint64(1))
+           | (_spread_bits(c[:, 2]) << np.uint64(2)))
+    return np.argsort(key, kind="stable")
+
+
+def _carve(specs, align=64):
+    """Arrays carved out of one buffer, each starting on an ``align``-byte boundary.
+
+    Parameters
+    ----------
+    specs : dict
+        ``name: (shape, dtype, fill)``.
+
+    Returns
+    -------
+    dict
+        ``name: array``, C-contiguous (the compiled code sees ordinary arrays).
+
+    Why one buffer: every event touches a random particle's entries in a dozen arrays.
+    In separate allocations of a few MB each, those sit on 4 KiB pages, and at ``N`` of
+    ``10**5`` the page walks of the TLB misses join the cache misses; numpy asks the
+    kernel for transparent huge pages for allocations of 4 MiB and more, so one buffer
+    holding them all gets 2 MiB pages.
+    """
+    offsets, total = {}, 0
+    for name, (shape, dtype, _) in specs.items():
+        total = -(-total // align) * align
+        offsets[name] = total
+        total += int(np.prod(shape)) * np.dtype(dtype).itemsize
+    raw = np.empty(total + align, np.uint8)
+    start = -raw.ctypes.data % align
+    out = {}
+    for name, (shape, dtype, fill) in specs.items():
+        size = int(np.prod(shape)) * np.dtype(dtype).itemsize
+        o = start + offsets[name]
+        a = raw[o:o + size].view(dtype).reshape(shape)
+        a[...] = fill
+        out[name] = a
+    return out
+
+
+def _particle_arrays(arrays, kind, n):
+    """The engine's particle tuple (``kind`` ``Needles`` or ``Spheres``), copied from
+    ``arrays`` into carved arrays; spheres get one 64-byte record (one cache line) for
+    ``pos``, ``tref``, ``vel`` and ``diameter``, which a pair prediction reads for every
+    candidate (four cache lines in separate arrays)."""
+    if kind is Spheres:
+        pos, vel, tref, diameter, mass = arrays
+        a = _carve({"rec": ((n, 8), np.float64, 0.0), "mass": ((n,), np.float64, mass)})
+        rec = a["rec"]
+        rec[:, 0:3] = pos
+        rec[:, 3] = tref
+        rec[:, 4:7] = vel
+        rec[:, 7] = diameter
+        return Spheres(rec[:, 0:3], rec[:, 4:7], rec[:, 3], rec[:, 7], a["mass"])
+    a = _carve({name: (x.shape, np.float64, x) for name, x in zip(kind._fields, arrays,
+                                                                 strict=True)})
+    return kind(*[a[name] for name in kind._fields])
+
+
 def _next_pow2(n):
     p = 1
     while p < n:
@@ -654,47 +751,70 @@ class EventEngine:
         Simulation time of the initial state.
     collisions : int
         Collisions counted before the initial state (a resumed run).
+    sort : bool or None
+        Relabel the particles in spatial order (``spatial_order``); ``None``: for scenes
+        of at least ``SORT_MIN_PARTICLES``. The engine's arrays are then in its own order:
+        ``order`` maps it to the caller's and ``in_caller_order`` reads an array back.
     """
 
     def __init__(self, particles, box, *, restitution, collision_time, graze, time=0.0,
-                 collisions=0):
+                 collisions=0, sort=None):
         n = particles.pos.shape[0]
-        self.particles = type(particles)(*[np.array(a, dtype=np.float64) for a in particles])
         box = np.asarray(box, dtype=np.float64)
         reach = (particles.length.max() if isinstance(particles, Needles)
                  else particles.diameter.max())
         ncell = np.maximum(np.floor(box / reach).astype(np.int64), 1)
+        arrays = [np.array(a, dtype=np.float64) for a in particles]
+        arrays[0] %= box  # positions: wrapped before their cells are known
+        if sort is None:
+            sort = n >= SORT_MIN_PARTICLES
+        #: ``order[k]``: the caller's index of the engine's particle ``k``
+        self.order = spatial_order(arrays[0], box / ncell, ncell) if sort else None
+        if self.order is not None:
+            arrays = [a[self.order] for a in arrays]
+        self.particles = _particle_arrays(arrays, type(particles), n)
         leaves = _next_pow2(max(n, 2))
+        a = _carve({
+            "cell": (n, np.int64, 0),
+            "head": (int(np.prod(ncell)), np.int64, -1),
+            "nxt": (n, np.int64, -1),
+            "prv": (n, np.int64, -1),
+            "coll_time": (n, np.float64, np.inf),
+            "coll_kind": (n, np.int64, 0),
+            "coll_partner": (n, np.int64, -1),
+            "coll_pcount": (n, np.int64, 0),
+            "cross_time": (n, np.float64, np.inf),
+            "cross_dir": (n, np.int64, -1),
+            "coll_count": (n, np.int64, 0),
+            "tlast": (n, np.float64, -np.inf),
+            "last_partner": (n, np.int64, -1),
+            "last_side": (n, np.float64, 0.0),
+            "tree": (2 * leaves, np.int64, 0),
+            "tree_time": (2 * leaves, np.float64, np.inf),
+        })
         self.book = Book(
             box=box,
             ncell=ncell,
             cell_size=box / ncell,
-            cell=np.zeros(n, np.int64),
-            head=np.full(int(np.prod(ncell)), -1, np.int64),
-            nxt=np.full(n, -1, np.int64),
-            prv=np.full(n, -1, np.int64),
-            coll_time=np.full(n, np.inf),
-            coll_kind=np.zeros(n, np.int64),
-            coll_partner=np.full(n, -1, np.int64),
-            coll_pcount=np.zeros(n, np.int64),
-            cross_time=np.full(n, np.inf),
-            cross_dir=np.full(n, -1, np.int64),
-            coll_count=np.zeros(n, np.int64),
-            tlast=np.full(n, -np.inf),
-            last_partner=np.full(n, -1, np.int64),
-            last_side=np.zeros(n),
-            tree=np.zeros(2 * leaves, np.int64),
-            tree_time=np.full(2 * leaves, np.inf),
             counters=np.zeros(N_COUNTERS, np.int64),
             params=np.array([restitution, collision_time, graze, 0.0, 0.0,
                              nk.CA_STEPS, nk.CA_SWITCH], dtype=np.float64),
             now=np.zeros(2),
+            **a,
         )
         self.book.counters[C_COLLISIONS] = collisions
-        self.particles.pos[:] %= box
         self.particles.tref[:] = 0.0
         self.clock = float(time)
         initialise(self.particles, self.book)
+
+    def in_caller_order(self, a):
+        """Per-particle array ``a`` of the engine (e.g. ``particles.pos``), as a new array
+        in the caller's order of the particles."""
+        if self.order is None:
+            return np.array(a, copy=True)
+        out = np.empty_like(a)
+        out[self.order] = a
+        return out
 
     @property
     def time(self):
