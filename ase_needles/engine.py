@@ -16,6 +16,13 @@ Design (see ``shared/docs/engine-notes.md``):
   at the 27 cells around it only up to its own next cell crossing, when it predicts again.
 - Times are offsets from a clock that is reset at every sampling point (``synchronise``),
   so long runs do not lose precision in the time variable.
+- Memory: every event touches a random particle, so the costs that grow with ``N`` are
+  cache misses. Large scenes are relabelled along a Morton curve of the cells (neighbours
+  get nearby labels; ``EventEngine.order`` keeps the caller's order for the outside), a
+  sphere's ``pos``, ``tref``, ``vel`` and ``diameter`` share one cache line, all arrays
+  live in one buffer (huge pages), and the loads of a prediction's cells, of the tree
+  path it will update and of the likely next event are issued ahead (``vec.prefetch``),
+  so that their misses overlap instead of queueing behind mispredicted loop exits.
 - The loop (``advance``) runs inside numba and returns a status code, never raises.
 """
 
@@ -604,6 +611,44 @@ def collision_time(params):
     return t_c
 
 
+@njit(**JIT, inline="always")
+def _runner_up(bk):
+    """The likely next event's particle: the earliest of the subtrees that the winner
+    beat at the top four levels of the tree (the runner-up is among them 15 times in 16;
+    the nodes are in cache)."""
+    tree = bk.tree
+    tt = bk.tree_time
+    w = tree[1]
+    node = 1
+    best = np.inf
+    r = w
+    for _ in range(4):
+        a = 2 * node
+        if a >= tree.shape[0]:
+            break
+        if tree[a] == w:
+            other, node = a + 1, a
+        else:
+            other, node = a, a + 1
+        if tt[other] < best:
+            best = tt[other]
+            r = tree[other]
+    return r
+
+
+@njit(**JIT, inline="always")
+def _prefetch_event(p, bk, i):
+    """Start loading what the event of particle ``i`` reads first, while the current
+    event is processed: the event's time, kind and partner, and the particle's state."""
+    prefetch(bk.coll_time, i)
+    prefetch(bk.cross_time, i)
+    prefetch(bk.coll_kind, i)
+    prefetch(bk.coll_partner, i)
+    prefetch(bk.coll_pcount, i)
+    prefetch(bk.cell, i)
+    prefetch(p.pos, i)
+
+
 @njit(**JIT)
 def advance(p, bk, t_stop, collision_stop, max_events):
     """Process events up to time ``t_stop`` or collision count ``collision_stop``.
@@ -625,6 +670,7 @@ def advance(p, bk, t_stop, collision_stop, max_events):
             return NO_MORE_EVENTS
         bk.now[0] = t
         ctr[C_EVENTS] += 1
+        _prefetch_event(p, bk, _runner_up(bk))
         if bk.cross_time[i] < bk.coll_time[i]:
             ctr[C_CROSSINGS] += 1
             _cross(p, bk, i, t)
