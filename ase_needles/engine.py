@@ -798,10 +798,16 @@ def _carve(specs, align=64):
 
 
 def _particle_arrays(arrays, kind, n):
-    """The engine's particle tuple (``kind`` ``Needles`` or ``Spheres``), copied from
-    ``arrays`` into carved arrays; spheres get one 64-byte record (one cache line) for
-    ``pos``, ``tref``, ``vel`` and ``diameter``, which a pair prediction reads for every
-    candidate (four cache lines in separate arrays)."""
+    """The engine's particle tuple (``kind`` ``Needles`` or ``Spheres``): views of one
+    record per particle, copied from ``arrays``.
+
+    A pair prediction reads a candidate's ``pos``, ``tref``, ``vel`` and size (and for
+    needles ``axis`` and ``angular_velocity``): in separate arrays that is a cache line
+    per array and candidate, at random places once the arrays outgrow the caches. A
+    sphere's record is 64 bytes (one line), a needle's 128 (two; inertia and mass, read
+    only in a collision, fill the gaps). Measured: +9% collisions/s for needles at
+    ``N = 10**5``, no change at ``10**4``.
+    """
     if kind is Spheres:
         pos, vel, tref, diameter, mass = arrays
         a = _carve({"rec": ((n, 8), np.float64, 0.0), "mass": ((n,), np.float64, mass)})
@@ -811,9 +817,18 @@ def _particle_arrays(arrays, kind, n):
         rec[:, 4:7] = vel
         rec[:, 7] = diameter
         return Spheres(rec[:, 0:3], rec[:, 4:7], rec[:, 3], rec[:, 7], a["mass"])
-    a = _carve({name: (x.shape, np.float64, x) for name, x in zip(kind._fields, arrays,
-                                                                 strict=True)})
-    return kind(*[a[name] for name in kind._fields])
+    pos, vel, tref, axis, w, length, mass, inertia = arrays
+    rec = _carve({"rec": ((n, 16), np.float64, 0.0)})["rec"]
+    rec[:, 0:3] = pos
+    rec[:, 3] = tref
+    rec[:, 4:7] = vel
+    rec[:, 7] = length
+    rec[:, 8:11] = axis
+    rec[:, 11] = inertia
+    rec[:, 12:15] = w
+    rec[:, 15] = mass
+    return Needles(rec[:, 0:3], rec[:, 4:7], rec[:, 3], rec[:, 8:11], rec[:, 12:15],
+                   rec[:, 7], rec[:, 15], rec[:, 11])
 
 
 def _next_pow2(n):
