@@ -418,6 +418,17 @@ def _set_collision(bk, i, t, partner, kind):
         bk.coll_pcount[i] = bk.coll_count[partner]
 
 
+#: Scenes of at least this many particles prefetch (``_prefetch_cells``,
+#: ``_prefetch_tree_path``, ``_prefetch_event``). Smaller ones live in the caches, where
+#: the prefetching is only extra work (measured: 4% fewer collisions/s for 1000 spheres).
+PREFETCH_MIN_PARTICLES = 4096
+
+
+@njit(**JIT, inline="always")
+def _prefetching(bk):
+    return bk.cell.shape[0] >= PREFETCH_MIN_PARTICLES
+
+
 @njit(**JIT, inline="always")
 def _prefetch_tree_path(bk, i):
     """Start loading the nodes that ``_tree_update(bk, i)`` will read, while a prediction
@@ -474,9 +485,10 @@ def _predict(p, bk, i, now, update_tree):
     tally = 0
     cx, cy, cz = _cell_coords(bk, bk.cell[i])
     nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
-    _prefetch_cells(p, bk, cx, cy, cz, (-1, -1, -1), (1, 1, 1))
-    if update_tree:
-        _prefetch_tree_path(bk, i)
+    if _prefetching(bk):
+        _prefetch_cells(p, bk, cx, cy, cz, (-1, -1, -1), (1, 1, 1))
+        if update_tree:
+            _prefetch_tree_path(bk, i)
     for dz in range(-1, 2):
         z, sz = _neighbour(cz, dz, nz, bk.box[2])
         for dy in range(-1, 2):
@@ -534,8 +546,9 @@ def _cross(p, bk, i, now):
         return
     lo = (step if k == 0 else -1, step if k == 1 else -1, step if k == 2 else -1)
     hi = (step if k == 0 else 1, step if k == 1 else 1, step if k == 2 else 1)
-    _prefetch_cells(p, bk, cx, cy, cz, lo, hi)
-    _prefetch_tree_path(bk, i)
+    if _prefetching(bk):
+        _prefetch_cells(p, bk, cx, cy, cz, lo, hi)
+        _prefetch_tree_path(bk, i)
     best = bk.coll_time[i]
     tally = 0
     nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
@@ -670,7 +683,8 @@ def advance(p, bk, t_stop, collision_stop, max_events):
             return NO_MORE_EVENTS
         bk.now[0] = t
         ctr[C_EVENTS] += 1
-        _prefetch_event(p, bk, _runner_up(bk))
+        if _prefetching(bk):
+            _prefetch_event(p, bk, _runner_up(bk))
         if bk.cross_time[i] < bk.coll_time[i]:
             ctr[C_CROSSINGS] += 1
             _cross(p, bk, i, t)
