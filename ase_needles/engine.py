@@ -20,7 +20,7 @@ Design (see ``shared/docs/engine-notes.md``):
   cache misses. Large scenes are relabelled along a Morton curve of the cells (neighbours
   get nearby labels; ``EventEngine.order`` keeps the caller's order for the outside), a
   sphere's ``pos``, ``tref``, ``vel`` and ``diameter`` share one cache line, all arrays
-  live in one buffer (huge pages), and the loads of a prediction's cells, of the tree
+  live in one buffer, and the loads of a prediction's cells, of the tree
   path it will update and of the likely next event are issued ahead (``vec.prefetch``),
   so that their misses overlap instead of queueing behind mispredicted loop exits.
 - The loop (``advance``) runs inside numba and returns a status code, never raises.
@@ -788,11 +788,13 @@ def _carve(specs, align=64):
     dict
         ``name: array``, C-contiguous (the compiled code sees ordinary arrays).
 
-    Why one buffer: every event touches a random particle's entries in a dozen arrays.
-    In separate allocations of a few MB each, those sit on 4 KiB pages, and at ``N`` of
-    ``10**5`` the page walks of the TLB misses join the cache misses; numpy asks the
-    kernel for transparent huge pages for allocations of 4 MiB and more, so one buffer
-    holding them all gets 2 MiB pages.
+    Why one buffer: every event touches a random particle's entries in a dozen arrays,
+    and in separate allocations of a few MB each those sit on 4 KiB pages (TLB misses on
+    top of the cache misses). numpy advises transparent huge pages for allocations of
+    4 MiB and more, so one buffer holding them all may get 2 MiB pages; whether the
+    kernel grants them depends on the system (on the reference machine, with THP in
+    ``madvise`` mode, it did not measurably: the buffer alone gained 2-5% at
+    ``N = 2 10**5`` spheres).
     """
     offsets, total = {}, 0
     for name, (shape, dtype, _) in specs.items():
