@@ -19,6 +19,13 @@ Design (see ``shared/docs/engine-notes.md``):
   (``finish_scan``), so that the first contact found cuts the other searches short.
 - Times are offsets from a clock that is reset at every sampling point (``synchronise``),
   so long runs do not lose precision in the time variable.
+- Memory: every event touches a random particle, so the costs that grow with ``N`` are
+  cache misses. Large scenes are relabelled along a Morton curve of the cells (neighbours
+  get nearby labels; ``EventEngine.order`` keeps the caller's order for the outside), a
+  sphere's ``pos``, ``tref``, ``vel`` and ``diameter`` share one cache line, all arrays
+  live in one buffer, and the loads of a prediction's cells, of the tree
+  path it will update and of the likely next event are issued ahead (``vec.prefetch``),
+  so that their misses overlap instead of queueing behind mispredicted loop exits.
 - The loop (``advance``) runs inside numba and returns a status code, never raises.
 """
 
@@ -31,7 +38,7 @@ from numba.extending import overload
 
 from . import needle_kernels as nk
 from . import sphere_kernels as sk
-from .vec import JIT, add, axpy, dot, row, store, sub
+from .vec import JIT, add, axpy, dot, prefetch, row, store, sub
 
 Needles = namedtuple(
     "Needles", ["pos", "vel", "tref", "axis", "angular_velocity", "length", "mass", "inertia"]
@@ -518,6 +525,57 @@ def _set_collision(bk, i, t, partner, kind):
         bk.coll_pcount[i] = bk.coll_count[partner]
 
 
+#: Scenes of at least this many particles prefetch (``_prefetch_cells``,
+#: ``_prefetch_tree_path``, ``_prefetch_event``). Smaller ones live in the caches, where
+#: the prefetching is only extra work (measured: 4% fewer collisions/s for 1000 spheres).
+PREFETCH_MIN_PARTICLES = 4096
+
+
+@njit(**JIT, inline="always")
+def _prefetching(bk):
+    return bk.cell.shape[0] >= PREFETCH_MIN_PARTICLES
+
+
+@njit(**JIT, inline="always")
+def _prefetch_tree_path(bk, i):
+    """Start loading the nodes that ``_tree_update(bk, i)`` will read, while a prediction
+    runs: their addresses are known before the new time is (the top levels stay in
+    cache and are left out)."""
+    node = bk.tree.shape[0] // 2 + i
+    while node >= 64:
+        prefetch(bk.tree_time, node)
+        prefetch(bk.tree, node)
+        node //= 2
+
+
+@njit(**JIT, inline="always")
+def _wrap(x, n):
+    """``x`` in ``[-1, n]`` wrapped into ``[0, n)``, without a division or a branch."""
+    x = x + n if x < 0 else x
+    return x - n if x >= n else x
+
+
+@njit(**JIT, inline="always")
+def _prefetch_cells(p, bk, cx, cy, cz, lo, hi):
+    """Start loading the first particle of each cell at offsets ``lo[k] ... hi[k]``
+    from ``(cx, cy, cz)`` (the 27 cells around it, or a crossing's new layer).
+
+    The cell walk that follows chases links cell by cell, and each cell's loop exit is a
+    mispredicted branch, so its cache misses come one after another; this loop has no
+    branch on the data, so its loads are in flight together (measured: +12% collisions
+    per second for spheres at ``N = 32000``).
+    """
+    nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
+    for dz in range(lo[2], hi[2] + 1):
+        z = _wrap(cz + dz, nz)
+        for dy in range(lo[1], hi[1] + 1):
+            y = _wrap(cy + dy, ny)
+            for dx in range(lo[0], hi[0] + 1):
+                h = max(bk.head[_cell_flat(bk, _wrap(cx + dx, nx), y, z)], 0)
+                prefetch(p.pos, h)
+                prefetch(bk.nxt, h)
+
+
 @njit(**JIT)
 def _predict(p, bk, i, now, update_tree):
     """Full prediction for ``i`` at ``now``: its earliest collision with any particle in
@@ -536,6 +594,10 @@ def _predict(p, bk, i, now, update_tree):
     tally = 0
     cx, cy, cz = _cell_coords(bk, bk.cell[i])
     nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
+    if _prefetching(bk):
+        _prefetch_cells(p, bk, cx, cy, cz, (-1, -1, -1), (1, 1, 1))
+        if update_tree:
+            _prefetch_tree_path(bk, i)
     for dz in range(-1, 2):
         z, sz = _neighbour(cz, dz, nz, bk.box[2])
         for dy in range(-1, 2):
@@ -593,6 +655,11 @@ def _cross(p, bk, i, now):
         bk.counters[C_INVALID] += 1
         _predict(p, bk, i, now, True)
         return
+    lo = (step if k == 0 else -1, step if k == 1 else -1, step if k == 2 else -1)
+    hi = (step if k == 0 else 1, step if k == 1 else 1, step if k == 2 else 1)
+    if _prefetching(bk):
+        _prefetch_cells(p, bk, cx, cy, cz, lo, hi)
+        _prefetch_tree_path(bk, i)
     best = bk.coll_time[i]
     tally = 0
     nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
@@ -723,6 +790,44 @@ def collision_time(params):
     return t_c
 
 
+@njit(**JIT, inline="always")
+def _runner_up(bk):
+    """The likely next event's particle: the earliest of the subtrees that the winner
+    beat at the top four levels of the tree (the runner-up is among them 15 times in 16;
+    the nodes are in cache)."""
+    tree = bk.tree
+    tt = bk.tree_time
+    w = tree[1]
+    node = 1
+    best = np.inf
+    r = w
+    for _ in range(4):
+        a = 2 * node
+        if a >= tree.shape[0]:
+            break
+        if tree[a] == w:
+            other, node = a + 1, a
+        else:
+            other, node = a, a + 1
+        if tt[other] < best:
+            best = tt[other]
+            r = tree[other]
+    return r
+
+
+@njit(**JIT, inline="always")
+def _prefetch_event(p, bk, i):
+    """Start loading what the event of particle ``i`` reads first, while the current
+    event is processed: the event's time, kind and partner, and the particle's state."""
+    prefetch(bk.coll_time, i)
+    prefetch(bk.cross_time, i)
+    prefetch(bk.coll_kind, i)
+    prefetch(bk.coll_partner, i)
+    prefetch(bk.coll_pcount, i)
+    prefetch(bk.cell, i)
+    prefetch(p.pos, i)
+
+
 @njit(**JIT)
 def advance(p, bk, t_stop, collision_stop, max_events):
     """Process events up to time ``t_stop`` or collision count ``collision_stop``.
@@ -744,6 +849,8 @@ def advance(p, bk, t_stop, collision_stop, max_events):
             return NO_MORE_EVENTS
         bk.now[0] = t
         ctr[C_EVENTS] += 1
+        if _prefetching(bk):
+            _prefetch_event(p, bk, _runner_up(bk))
         if bk.cross_time[i] < bk.coll_time[i]:
             ctr[C_CROSSINGS] += 1
             _cross(p, bk, i, t)
@@ -797,6 +904,120 @@ def advance(p, bk, t_stop, collision_stop, max_events):
 # the Python-side handle
 
 
+#: Scenes of at least this many particles are relabelled in spatial order when the engine
+#: is built. The cell searches visit a particle's neighbours in the 27 cells around it; in
+#: the user's labelling those sit anywhere in the arrays, and once the arrays outgrow the
+#: caches every candidate is a cache miss (measured on spheres, ``phi = 0.3``: a full
+#: prediction costs 1.4 us in random order against 0.7 us in cell order at ``N = 32000``).
+#: Smaller scenes fit in cache and keep the user's labels, so their engine arrays read in
+#: the user's order.
+SORT_MIN_PARTICLES = 4096
+
+
+def _spread_bits(x):
+    """The 21 low bits of each integer of ``x`` spaced three apart (for a Morton code)."""
+    x = np.asarray(x, dtype=np.uint64) & np.uint64(0x1FFFFF)
+    out = np.zeros_like(x)
+    for b in range(21):
+        out |= ((x >> np.uint64(b)) & np.uint64(1)) << np.uint64(3 * b)
+    return out
+
+
+def spatial_order(pos, cell_size, ncell):
+    """Permutation that lists particles cell by cell, the cells along a Morton curve.
+
+    Parameters
+    ----------
+    pos : ndarray (n, 3)
+        Positions wrapped into the box.
+    cell_size, ncell : ndarray (3,)
+        The engine's linked cells.
+
+    Returns
+    -------
+    ndarray (n,) of int64
+        ``order[k]`` is the particle that gets label ``k``. Cells close in space get close
+        labels in every direction (a cell-by-cell raster keeps only the ``x`` neighbours
+        close), and the particles of one cell keep their relative order.
+    """
+    c = np.clip(np.floor(pos / cell_size).astype(np.int64), 0, np.asarray(ncell) - 1)
+    key = (_spread_bits(c[:, 0]) | (_spread_bits(c[:, 1]) << np.uint64(1))
+           | (_spread_bits(c[:, 2]) << np.uint64(2)))
+    return np.argsort(key, kind="stable")
+
+
+def _carve(specs, align=64):
+    """Arrays carved out of one buffer, each starting on an ``align``-byte boundary.
+
+    Parameters
+    ----------
+    specs : dict
+        ``name: (shape, dtype, fill)``.
+
+    Returns
+    -------
+    dict
+        ``name: array``, C-contiguous (the compiled code sees ordinary arrays).
+
+    Why one buffer: every event touches a random particle's entries in a dozen arrays,
+    and in separate allocations of a few MB each those sit on 4 KiB pages (TLB misses on
+    top of the cache misses). numpy advises transparent huge pages for allocations of
+    4 MiB and more, so one buffer holding them all may get 2 MiB pages; whether the
+    kernel grants them depends on the system (on the reference machine, with THP in
+    ``madvise`` mode, it did not measurably: the buffer alone gained 2-5% at
+    ``N = 2 10**5`` spheres).
+    """
+    offsets, total = {}, 0
+    for name, (shape, dtype, _) in specs.items():
+        total = -(-total // align) * align
+        offsets[name] = total
+        total += int(np.prod(shape)) * np.dtype(dtype).itemsize
+    raw = np.empty(total + align, np.uint8)
+    start = -raw.ctypes.data % align
+    out = {}
+    for name, (shape, dtype, fill) in specs.items():
+        size = int(np.prod(shape)) * np.dtype(dtype).itemsize
+        o = start + offsets[name]
+        a = raw[o:o + size].view(dtype).reshape(shape)
+        a[...] = fill
+        out[name] = a
+    return out
+
+
+def _particle_arrays(arrays, kind, n):
+    """The engine's particle tuple (``kind`` ``Needles`` or ``Spheres``): views of one
+    record per particle, copied from ``arrays``.
+
+    A pair prediction reads a candidate's ``pos``, ``tref``, ``vel`` and size (and for
+    needles ``axis`` and ``angular_velocity``): in separate arrays that is a cache line
+    per array and candidate, at random places once the arrays outgrow the caches. A
+    sphere's record is 64 bytes (one line), a needle's 128 (two; inertia and mass, read
+    only in a collision, fill the gaps). Measured: +9% collisions/s for needles at
+    ``N = 10**5``, no change at ``10**4``.
+    """
+    if kind is Spheres:
+        pos, vel, tref, diameter, mass = arrays
+        a = _carve({"rec": ((n, 8), np.float64, 0.0), "mass": ((n,), np.float64, mass)})
+        rec = a["rec"]
+        rec[:, 0:3] = pos
+        rec[:, 3] = tref
+        rec[:, 4:7] = vel
+        rec[:, 7] = diameter
+        return Spheres(rec[:, 0:3], rec[:, 4:7], rec[:, 3], rec[:, 7], a["mass"])
+    pos, vel, tref, axis, w, length, mass, inertia = arrays
+    rec = _carve({"rec": ((n, 16), np.float64, 0.0)})["rec"]
+    rec[:, 0:3] = pos
+    rec[:, 3] = tref
+    rec[:, 4:7] = vel
+    rec[:, 7] = length
+    rec[:, 8:11] = axis
+    rec[:, 11] = inertia
+    rec[:, 12:15] = w
+    rec[:, 15] = mass
+    return Needles(rec[:, 0:3], rec[:, 4:7], rec[:, 3], rec[:, 8:11], rec[:, 12:15],
+                   rec[:, 7], rec[:, 15], rec[:, 11])
+
+
 def _next_pow2(n):
     p = 1
     while p < n:
@@ -828,37 +1049,51 @@ class EventEngine:
     horizon : float
         Search horizon of full predictions (``search_horizon``), 0 for none; the
         dynamics class sets it from the mean free time and keeps it scaled with it.
+    sort : bool or None
+        Relabel the particles in spatial order (``spatial_order``); ``None``: for scenes
+        of at least ``SORT_MIN_PARTICLES``. The engine's arrays are then in its own order:
+        ``order`` maps it to the caller's and ``in_caller_order`` reads an array back.
     """
 
     def __init__(self, particles, box, *, restitution, collision_time, graze, time=0.0,
-                 collisions=0, horizon=0.0):
+                 collisions=0, horizon=0.0, sort=None):
         n = particles.pos.shape[0]
-        self.particles = type(particles)(*[np.array(a, dtype=np.float64) for a in particles])
         box = np.asarray(box, dtype=np.float64)
         reach = (particles.length.max() if isinstance(particles, Needles)
                  else particles.diameter.max())
         ncell = np.maximum(np.floor(box / reach).astype(np.int64), 1)
+        arrays = [np.array(a, dtype=np.float64) for a in particles]
+        arrays[0] %= box  # positions: wrapped before their cells are known
+        if sort is None:
+            sort = n >= SORT_MIN_PARTICLES
+        #: ``order[k]``: the caller's index of the engine's particle ``k``
+        self.order = spatial_order(arrays[0], box / ncell, ncell) if sort else None
+        if self.order is not None:
+            arrays = [a[self.order] for a in arrays]
+        self.particles = _particle_arrays(arrays, type(particles), n)
         leaves = _next_pow2(max(n, 2))
+        a = _carve({
+            "cell": (n, np.int64, 0),
+            "head": (int(np.prod(ncell)), np.int64, -1),
+            "nxt": (n, np.int64, -1),
+            "prv": (n, np.int64, -1),
+            "coll_time": (n, np.float64, np.inf),
+            "coll_kind": (n, np.int64, 0),
+            "coll_partner": (n, np.int64, -1),
+            "coll_pcount": (n, np.int64, 0),
+            "cross_time": (n, np.float64, np.inf),
+            "cross_dir": (n, np.int64, -1),
+            "coll_count": (n, np.int64, 0),
+            "tlast": (n, np.float64, -np.inf),
+            "last_partner": (n, np.int64, -1),
+            "last_side": (n, np.float64, 0.0),
+            "tree": (2 * leaves, np.int64, 0),
+            "tree_time": (2 * leaves, np.float64, np.inf),
+        })
         self.book = Book(
             box=box,
             ncell=ncell,
             cell_size=box / ncell,
-            cell=np.zeros(n, np.int64),
-            head=np.full(int(np.prod(ncell)), -1, np.int64),
-            nxt=np.full(n, -1, np.int64),
-            prv=np.full(n, -1, np.int64),
-            coll_time=np.full(n, np.inf),
-            coll_kind=np.zeros(n, np.int64),
-            coll_partner=np.full(n, -1, np.int64),
-            coll_pcount=np.zeros(n, np.int64),
-            cross_time=np.full(n, np.inf),
-            cross_dir=np.full(n, -1, np.int64),
-            coll_count=np.zeros(n, np.int64),
-            tlast=np.full(n, -np.inf),
-            last_partner=np.full(n, -1, np.int64),
-            last_side=np.zeros(n),
-            tree=np.zeros(2 * leaves, np.int64),
-            tree_time=np.full(2 * leaves, np.inf),
             counters=np.zeros(N_COUNTERS, np.int64),
             params=np.array([restitution, collision_time, graze, 0.0, 0.0,
                              nk.CA_STEPS, nk.CA_SWITCH, horizon, 0.0], dtype=np.float64),
@@ -868,12 +1103,21 @@ class EventEngine:
             scan_idx=np.zeros(n if isinstance(particles, Needles) else 1, np.int64),
             scan_order=np.zeros(n if isinstance(particles, Needles) else 1, np.int64),
             scan_val=np.zeros((n if isinstance(particles, Needles) else 1, 9)),
+            **a,
         )
         self.book.counters[C_COLLISIONS] = collisions
-        self.particles.pos[:] %= box
         self.particles.tref[:] = 0.0
         self.clock = float(time)
         initialise(self.particles, self.book)
+
+    def in_caller_order(self, a):
+        """Per-particle array ``a`` of the engine (e.g. ``particles.pos``), as a new array
+        in the caller's order of the particles."""
+        if self.order is None:
+            return np.array(a, copy=True)
+        out = np.empty_like(a)
+        out[self.order] = a
+        return out
 
     @property
     def time(self):
