@@ -17,10 +17,11 @@ correlations) hold; in the algebraic stage its energy runs 3-6% above the curve 
 collisions kick a needle only perpendicular to its axis, so the velocity along the axis
 runs warmer (``T_par/T_perp`` = 1.03-1.06 measured) and the gas dissipates a little less.
 
-Wall time (2-core Xeon, one core used, another job on the other): full scene 1.17
-million collisions in 48 s of engine time, 54 s in all; ``--quick`` (``N = 2000``, same
-density) 27 s (it also writes a 42 MB trajectory), plus about 15 s of numba
-compilation on the first run.
+Wall time (2-core Xeon, one core used): full scene 1.16 million collisions in 25 s
+with sampling and the 210 MB trajectory (2026-12-15, ``docs/performance.md``);
+``--quick`` (``N = 2000``, same density) 27 s with an older engine (it also writes a
+42 MB trajectory), plus 40-50 s of numba compilation on the very first run
+(``benchmarks/bench_compile.py``; about 1 s with the cache warm).
 
 Run:  python examples/fig2_needle_cooling.py [--quick] [--energy 1e-6] [--out fig2]
 """
