@@ -18,21 +18,21 @@ is then analysed through MDAnalysis (``ase_needles.mda``) with
 
 Writes ``<out>.extxyz`` and ``<out>.png``; prints a table.
 
-Measured, full scene (seed 1, ``docs/dense_shear_bands.png``): 6,000,000 collisions (600
-per needle) in 723 s, 8,300 collisions per second, TC-elastic 0; analysis of 31 frames
-through MDAnalysis 15 s. ``S`` rises from 0.052 to 3.0 (the paper: 0.05 to about 2.5);
-the density moment climbs to 4.7 times its start at 440 collisions per needle and falls
-back to 2.2 by 600 (the paper: up six-fold after 400, then down again); the flow field
-at 600 collisions per needle is two counter-moving shear bands along ``z``; ``<Q>`` stays
-between 0.01 and 0.04 against the velocity (no alignment). At the end ``t = 3.5e4`` and
-``T_tr = 1.4e-7`` (from 1).
+Measured, full scene (seed 1, box exactly ``12 L`` via ``needle_gas(side=12)``,
+``docs/dense_shear_bands.png``, 2026-12-15): 6,000,000 collisions (600 per needle) in
+309 s, 19,400 collisions per second with the 31 frames written, while a test suite ran on
+the other core; TC-elastic 0; analysis of 31 frames through MDAnalysis 13.5 s. ``S``
+rises from 0.052 to 3.3 (the paper: 0.05 to about 2.5); the density moment climbs to
+5.1 times its start at 440 collisions per needle and falls back to 2.2-2.6 by 580-600
+(the paper: up six-fold after 400, then down again); the flow field at 600 collisions per
+needle is two counter-moving shear bands along ``z``; ``<Q>`` stays between 0.00 and
+0.04 against the velocity (no alignment). At the end ``t = 2.8e4`` and
+``T_tr = 3.0e-7`` (from 1). (An older engine took 723 s for a run of the same scene.)
 
-Wall time (2-core Xeon, one core used): the full scene 723 s, measured as above while
-another job used the other core; ``--quick`` (``N = 2500``, box ``6 L``, same density) to
-300 collisions per needle (375,000 collisions) 29 s (13,000 collisions per second),
-plus about 15 s of numba compilation on a first run. In that small box the gas stays
-nearly homogeneous over 300 collisions per needle (``S`` from 0.048 to about 0.07): the
-quick run shows the analysis, not the shear bands.
+``--quick`` (``N = 2500``, box ``6 L``, same density) to 300 collisions per needle
+(375,000 collisions): 29 s with an older engine, plus the first run's numba compilation.
+In that small box the gas stays nearly homogeneous over 300 collisions per needle (``S``
+from 0.048 to about 0.07): the quick run shows the analysis, not the shear bands.
 
 Run:  python examples/dense_shear_bands.py [--quick] [--collisions 600] [--every 20]
       [--out dense]
