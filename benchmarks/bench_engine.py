@@ -15,22 +15,12 @@ Run:  python benchmarks/bench_engine.py [--repeats 5] [--collisions 200000]
 """
 
 import argparse
-import platform
 import statistics
 import time
 
+from machine import cpu_model
+
 from ase_needles import EventDrivenDynamics, needle_gas, sphere_gas
-
-
-def cpu_model():
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def measure(atoms, restitution, warmup_per_particle, window, repeats):

@@ -19,12 +19,13 @@ Run:  python benchmarks/bench_scaling.py [--repeats 3] [--quick] [--kind spheres
 
 import argparse
 import json
-import platform
 import resource
 import statistics
 import subprocess
 import sys
 import time
+
+from machine import cpu_model
 
 NEEDLES_N = (1_000, 10_000, 100_000)
 SPHERES_N = (1_000, 10_000, 100_000, 1_000_000)
@@ -32,17 +33,6 @@ WARMUP_PER_PARTICLE = 2.0
 #: collisions per timed window: about a second each on the reference machine
 WINDOW = {"needles": 20_000, "spheres": 300_000}
 QUICK_WINDOW = {"needles": 5_000, "spheres": 100_000}
-
-
-def cpu_model():
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def engine_bytes(engine):

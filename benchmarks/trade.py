@@ -31,7 +31,6 @@ Run:  python benchmarks/trade.py [--quick] [--no-write]
 import argparse
 import math
 import os
-import platform
 import sys
 import time
 
@@ -41,6 +40,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "tests"))
 
 import eventlog as el  # noqa: E402  (the test suite's independent checker)
+from machine import cpu_model  # noqa: E402
 
 from ase_needles import EventDrivenDynamics, needle_gas, theory  # noqa: E402
 from ase_needles import dynamics as dyn_module  # noqa: E402
@@ -66,17 +66,6 @@ MODERATE, DENSE = (2000, DENSITY), (4000, 11.6)
 COOLING_SEEDS = (1, 2, 3, 4)
 TC_SETTINGS = [None, 1e-4, 1e-3, 1e-2, ("adaptive", 1e-4), ("adaptive", 1e-3),
                ("adaptive", 1e-2)]
-
-
-def cpu_model():
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def configure(dyn, knob, value):
