@@ -297,26 +297,27 @@ def plane_window(r, v, u1, om1, u2, om2, length1, length2):
     w2 = norm(om2)
     slack = 1.0e-9 * (length1 + length2)
     if w1 > 0.0:
-        n = scale(1.0 / w1, om1)
-        if w2 > 0.0:
-            c = dot(n, om2) / w2
-            extent = 0.5 * length2 * math.sqrt(max(0.0, 1.0 - c * c))
-        else:
-            extent = 0.5 * length2 * abs(dot(n, u2))
-        a, b = _slab(r, v, n, extent + slack)
+        a, b = _rotation_slab(r, v, om1, w1, u2, om2, w2, length2, slack)
         lo = max(lo, a)
         hi = min(hi, b)
     if w2 > 0.0:
-        n = scale(1.0 / w2, om2)
-        if w1 > 0.0:
-            c = dot(n, om1) / w1
-            extent = 0.5 * length1 * math.sqrt(max(0.0, 1.0 - c * c))
-        else:
-            extent = 0.5 * length1 * abs(dot(n, u1))
-        a, b = _slab(r, v, n, extent + slack)
+        a, b = _rotation_slab(r, v, om2, w2, u1, om1, w1, length1, slack)
         lo = max(lo, a)
         hi = min(hi, b)
     return lo, hi
+
+
+@njit(**JIT)
+def _rotation_slab(r, v, om, w, u_other, om_other, w_other, length_other, slack):
+    """``plane_window``'s slab for one rod rotating at ``om`` (``|om| = w > 0``): the
+    times at which the other rod's centre is within its reach of the plane of rotation."""
+    n = scale(1.0 / w, om)
+    if w_other > 0.0:
+        c = dot(n, om_other) / w_other
+        extent = 0.5 * length_other * math.sqrt(max(0.0, 1.0 - c * c))
+    else:
+        extent = 0.5 * length_other * abs(dot(n, u_other))
+    return _slab(r, v, n, extent + slack)
 
 
 @njit(**JIT)
