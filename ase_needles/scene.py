@@ -219,13 +219,18 @@ def _cell_lists(pos, side, nc, head, nxt, prv, cell):
     for i in range(pos.shape[0]):
         for k in range(3):
             pos[i, k] -= side * math.floor(pos[i, k] / side)
-        c = _cell_of(pos[i, 0], pos[i, 1], pos[i, 2], side, nc)
-        cell[i] = c
-        prv[i] = -1
-        nxt[i] = head[c]
-        if head[c] >= 0:
-            prv[head[c]] = i
-        head[c] = i
+        _push(i, _cell_of(pos[i, 0], pos[i, 1], pos[i, 2], side, nc), head, nxt, prv, cell)
+
+
+@njit(**_JIT)
+def _push(i, c, head, nxt, prv, cell):
+    """Put sphere ``i`` at the head of cell ``c``'s list."""
+    cell[i] = c
+    prv[i] = -1
+    nxt[i] = head[c]
+    if head[c] >= 0:
+        prv[head[c]] = i
+    head[c] = i
 
 
 @njit(**_JIT)
@@ -238,12 +243,7 @@ def _move_to_cell(i, c, head, nxt, prv, cell):
         head[cell[i]] = b
     if b >= 0:
         prv[b] = a
-    cell[i] = c
-    prv[i] = -1
-    nxt[i] = head[c]
-    if head[c] >= 0:
-        prv[head[c]] = i
-    head[c] = i
+    _push(i, c, head, nxt, prv, cell)
 
 
 @njit(**_JIT)
