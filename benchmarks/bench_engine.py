@@ -18,7 +18,7 @@ import argparse
 import statistics
 import time
 
-from machine import cpu_model
+from machine import cpu_model, window_rates
 
 from ase_needles import EventDrivenDynamics, needle_gas, sphere_gas
 
@@ -26,12 +26,7 @@ from ase_needles import EventDrivenDynamics, needle_gas, sphere_gas
 def measure(atoms, restitution, warmup_per_particle, window, repeats):
     dyn = EventDrivenDynamics(atoms, 1.0, restitution=restitution, progress=False)
     dyn.run_until(collisions_per_particle=warmup_per_particle)
-    rates = []
-    for _ in range(repeats):
-        c0 = dyn.collisions
-        t0 = time.perf_counter()
-        dyn.run_until(collisions=c0 + window)
-        rates.append(window / (time.perf_counter() - t0))
+    rates = window_rates(dyn, window, repeats, time.perf_counter)
     stats = dyn.statistics()
     per = {k: stats[k] / max(stats["collisions"], 1)
            for k in ("events", "crossings", "invalidated", "horizons", "tc_elastic")}

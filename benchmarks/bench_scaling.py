@@ -25,7 +25,7 @@ import subprocess
 import sys
 import time
 
-from machine import cpu_model
+from machine import cpu_model, window_rates
 
 NEEDLES_N = (1_000, 10_000, 100_000)
 SPHERES_N = (1_000, 10_000, 100_000, 1_000_000)
@@ -68,12 +68,7 @@ def run_scene(kind, n, window, repeats):
     t2 = time.perf_counter()
     dyn.run_until(collisions_per_particle=WARMUP_PER_PARTICLE)
     before = dyn.statistics()
-    rates = []
-    for _ in range(repeats):
-        c0 = dyn.collisions
-        start = time.thread_time()
-        dyn.run_until(collisions=c0 + window)
-        rates.append(window / (time.thread_time() - start))
+    rates = window_rates(dyn, window, repeats, time.thread_time)
     after = dyn.statistics()
     coll = max(after["collisions"] - before["collisions"], 1)
     per = {k: (after[k] - before[k]) / coll for k in ("events", "crossings", "invalidated")}

@@ -13,3 +13,15 @@ def cpu_model():
     except OSError:
         pass
     return platform.processor() or "unknown"
+
+
+def window_rates(dyn, window, repeats, clock):
+    """Collisions per second of ``repeats`` consecutive windows of ``window`` collisions
+    of a dynamics object, timed with ``clock`` (e.g. ``time.perf_counter``)."""
+    rates = []
+    for _ in range(repeats):
+        c0 = dyn.collisions
+        start = clock()
+        dyn.run_until(collisions=c0 + window)
+        rates.append(window / (clock() - start))
+    return rates
