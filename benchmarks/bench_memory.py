@@ -1,0 +1,145 @@
+"""Where the cost per collision goes as ``N`` grows: the memory hierarchy.
+
+Two measurements, both independent of the event loop's bookkeeping:
+
+1. The machine: nanoseconds per dependent load (a pointer chase through a random cycle,
+   one element per 64-byte cache line) against the size of the array chased.
+2. The engine: nanoseconds per full prediction (``engine._predict``: a particle's 27
+   cells, its earliest collision and its cell crossing) for every particle of a scene,
+   in three orders:
+
+   - ``cache``: the engine's labels in turn. Large scenes are labelled along a Morton
+     curve of the cells, so consecutive predictions share most of their neighbourhood
+     and it stays in cache: the cost of the arithmetic;
+   - ``random``: particles drawn at random, as events come in a gas: every prediction
+     starts in a neighbourhood that is not in cache;
+   - ``random+ahead``: the same draws, with the next prediction's cell heads and first
+     particles prefetched while this one runs, two and one predictions ahead. That is as
+     much as the event loop could hide if it knew the next events in advance (its
+     ``_runner_up`` guess is right about 9 times in 10).
+
+The scenes are those of ``bench_scaling.py`` (needles at ``n L^3 = 0.72``, spheres at
+packing fraction 0.3, ``seed=1``), run for 0.2 collisions per particle first. The
+predictions overwrite the particles' pending events; the scene is thrown away after.
+
+Run:  python benchmarks/bench_memory.py [--quick] [--kind spheres]
+"""
+
+import argparse
+import time
+
+import numpy as np
+from machine import cpu_model
+from numba import njit
+
+from ase_needles import EventDrivenDynamics, needle_gas, sphere_gas
+from ase_needles import engine as eng
+from ase_needles.vec import prefetch
+
+CHASE_MIB = (0.03, 0.5, 2, 8, 32, 128, 512)
+NEEDLES_N = (1_000, 10_000, 100_000)
+SPHERES_N = (1_000, 10_000, 100_000, 1_000_000)
+PREDICTIONS = 100_000
+#: passes over the predictions; the fastest is kept (the machine is shared)
+PASSES = 5
+
+
+@njit(cache=True)
+def _chase(nxt, steps):
+    j = 0
+    for _ in range(steps):
+        j = nxt[j]
+    return j
+
+
+def load_latency(mib, steps=2_000_000, seed=0):
+    """Nanoseconds per dependent load in a random cycle over ``mib`` MiB (one element per
+    cache line)."""
+    lines = max(int(mib * 2**20 / 64), 2)
+    perm = np.random.default_rng(seed).permutation(lines)
+    nxt = np.zeros(lines * 8, np.int64)
+    nxt[perm * 8] = np.roll(perm, -1) * 8
+    _chase(nxt, 1000)
+    start = time.perf_counter()
+    _chase(nxt, steps)
+    return (time.perf_counter() - start) / steps * 1e9
+
+
+@njit(cache=True)
+def _prefetch_heads(bk, i):
+    cx, cy, cz = eng._cell_coords(bk, bk.cell[i])
+    nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
+    for dz in range(-1, 2):
+        z = eng._wrap(cz + dz, nz)
+        for dy in range(-1, 2):
+            y = eng._wrap(cy + dy, ny)
+            for dx in range(-1, 2):
+                prefetch(bk.head, eng._cell_flat(bk, eng._wrap(cx + dx, nx), y, z))
+
+
+@njit(cache=True)
+def _predictions(p, bk, order, ahead):
+    m = order.shape[0]
+    for k in range(m):
+        if ahead:
+            if k + 2 < m:
+                prefetch(bk.cell, order[k + 2])
+                prefetch(p.pos, order[k + 2])
+            if k + 1 < m:
+                # the cell was prefetched one prediction ago, the heads are on their way
+                _prefetch_heads(bk, order[k + 1])
+                cx, cy, cz = eng._cell_coords(bk, bk.cell[order[k + 1]])
+                eng._prefetch_cells(p, bk, cx, cy, cz, (-1, -1, -1), (1, 1, 1))
+        eng._predict(p, bk, order[k], 0.0, False)
+
+
+def prediction_costs(kind, n, predictions=PREDICTIONS, seed=0):
+    """Nanoseconds per full prediction in the three orders (see the module docstring)."""
+    if kind == "needles":
+        atoms, e = needle_gas(n, 0.72, seed=1), 0.8
+    else:
+        atoms, e = sphere_gas(n, 0.30, seed=1), 1.0
+    dyn = EventDrivenDynamics(atoms, 1.0, restitution=e, progress=False)
+    dyn.run_until(collisions_per_particle=0.2)  # ends synchronised: every tref is 0
+    p, bk = dyn.engine.particles, dyn.engine.book
+    orders = {"cache": np.arange(predictions) % n,
+              "random": np.random.default_rng(seed).integers(0, n, predictions)}
+    out = {}
+    for name, order, ahead in (("cache", orders["cache"], False),
+                               ("random", orders["random"], False),
+                               ("random+ahead", orders["random"], True)):
+        _predictions(p, bk, order[:100], ahead)  # compile
+        best = np.inf
+        for _ in range(PASSES):
+            start = time.thread_time()
+            _predictions(p, bk, order, ahead)
+            best = min(best, time.thread_time() - start)
+        out[name] = best / predictions * 1e9
+    return out
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true",
+                        help="needles to 10**4, spheres to 10**5, chase to 128 MiB")
+    parser.add_argument("--kind", choices=("needles", "spheres", "both"), default="both")
+    args = parser.parse_args(argv)
+    print(f"CPU: {cpu_model()}")
+    print("dependent loads (pointer chase, one per cache line):")
+    for mib in CHASE_MIB[:-1] if args.quick else CHASE_MIB:
+        print(f"  {mib:>7.2f} MiB: {load_latency(mib):6.1f} ns", flush=True)
+    print(f"full predictions, ns each (fastest of {PASSES} passes of {PREDICTIONS:,}; CPU "
+          "time of the thread):")
+    kinds = ("needles", "spheres") if args.kind == "both" else (args.kind,)
+    for kind in kinds:
+        sizes = NEEDLES_N if kind == "needles" else SPHERES_N
+        for n in sizes[:-1] if args.quick else sizes:
+            c = prediction_costs(kind, n)
+            print(f"  {kind:>8} N={n:>9,}: cache {c['cache']:6.0f}, random "
+                  f"{c['random']:6.0f} (x{c['random'] / c['cache']:.2f}), random+ahead "
+                  f"{c['random+ahead']:6.0f} (x{c['random+ahead'] / c['cache']:.2f})",
+                  flush=True)
+
+
+if __name__ == "__main__":
+    main()
