@@ -1,6 +1,6 @@
 """Where the cost per collision goes as ``N`` grows: the memory hierarchy.
 
-Two measurements, both independent of the event loop's bookkeeping:
+Two measurements, the second without the event loop's bookkeeping:
 
 1. The machine: nanoseconds per dependent load (a pointer chase through a random cycle,
    one element per 64-byte cache line) against the size of the array chased.
@@ -13,10 +13,17 @@ Two measurements, both independent of the event loop's bookkeeping:
      and it stays in cache: the cost of the arithmetic;
    - ``random``: particles drawn at random, as events come in a gas: every prediction
      starts in a neighbourhood that is not in cache;
-   - ``random+ahead``: the same draws, with the next prediction's cell heads and first
-     particles prefetched while this one runs, two and one predictions ahead. That is as
-     much as the event loop could hide if it knew the next events in advance (its
-     ``_runner_up`` guess is right about 9 times in 10).
+   - ``random+ahead``: the same draws, software-pipelined: while one prediction runs,
+     the particle three ahead has its cell and state prefetched, the one two ahead the
+     heads of its 27 cells, the next the first particle of each. That is as much as the
+     event loop could hide if it knew its next three events in advance (its
+     ``_runner_up`` guess of the next one is right about 9 times in 10).
+
+Every collision brings at least one prediction at a random place (events come at random
+places in a gas), so ``random+ahead - cache``, divided by the cost of a whole collision
+in a scene that fits in cache (measured here too, as in ``bench_scaling.py``), estimates
+the least growth of the cost per collision that prefetching leaves an engine built on
+cell lists (it counts neither the cell crossings nor the partner nor the event tree).
 
 The scenes are those of ``bench_scaling.py`` (needles at ``n L^3 = 0.72``, spheres at
 packing fraction 0.3, ``seed=1``), run for 0.2 collisions per particle first. The
@@ -29,7 +36,7 @@ import argparse
 import time
 
 import numpy as np
-from machine import cpu_model
+from machine import cpu_model, window_rates
 from numba import njit
 
 from ase_needles import EventDrivenDynamics, needle_gas, sphere_gas
@@ -82,12 +89,14 @@ def _predictions(p, bk, order, ahead):
     m = order.shape[0]
     for k in range(m):
         if ahead:
+            # three stages, each on data the one before has loaded: a particle's cell,
+            # then the heads of its 27 cells, then the first particle of each
+            if k + 3 < m:
+                prefetch(bk.cell, order[k + 3])
+                prefetch(p.pos, order[k + 3])
             if k + 2 < m:
-                prefetch(bk.cell, order[k + 2])
-                prefetch(p.pos, order[k + 2])
+                _prefetch_heads(bk, order[k + 2])
             if k + 1 < m:
-                # the cell was prefetched one prediction ago, the heads are on their way
-                _prefetch_heads(bk, order[k + 1])
                 cx, cy, cz = eng._cell_coords(bk, bk.cell[order[k + 1]])
                 eng._prefetch_cells(p, bk, cx, cy, cz, (-1, -1, -1), (1, 1, 1))
         eng._predict(p, bk, order[k], 0.0, False)
@@ -118,6 +127,18 @@ def prediction_costs(kind, n, predictions=PREDICTIONS, seed=0):
     return out
 
 
+def collision_cost(kind, n, window, repeats=5):
+    """Nanoseconds of CPU time per collision of a whole run of the scene (median of
+    ``repeats`` windows of ``window`` collisions, after 2 collisions per particle)."""
+    if kind == "needles":
+        atoms, e = needle_gas(n, 0.72, seed=1), 0.8
+    else:
+        atoms, e = sphere_gas(n, 0.30, seed=1), 1.0
+    dyn = EventDrivenDynamics(atoms, 1.0, restitution=e, progress=False)
+    dyn.run_until(collisions_per_particle=2.0)
+    return 1e9 / float(np.median(window_rates(dyn, window, repeats, time.thread_time)))
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true",
@@ -133,11 +154,17 @@ def main(argv=None):
     kinds = ("needles", "spheres") if args.kind == "both" else (args.kind,)
     for kind in kinds:
         sizes = NEEDLES_N if kind == "needles" else SPHERES_N
+        # the whole cost of a collision where everything is in cache, against which the
+        # out-of-cache prediction that every collision brings is weighed
+        base = collision_cost(kind, sizes[0], 20_000 if kind == "needles" else 300_000)
+        print(f"  {kind}: a collision at N={sizes[0]:,} (all in cache) costs {base:,.0f} ns")
         for n in sizes[:-1] if args.quick else sizes:
             c = prediction_costs(kind, n)
+            extra = c["random+ahead"] - c["cache"]
             print(f"  {kind:>8} N={n:>9,}: cache {c['cache']:6.0f}, random "
                   f"{c['random']:6.0f} (x{c['random'] / c['cache']:.2f}), random+ahead "
-                  f"{c['random+ahead']:6.0f} (x{c['random+ahead'] / c['cache']:.2f})",
+                  f"{c['random+ahead']:6.0f} (x{c['random+ahead'] / c['cache']:.2f}); "
+                  f"that prediction alone adds at least {extra / base:+.0%} to a collision",
                   flush=True)
 
 
