@@ -36,10 +36,10 @@ import argparse
 import time
 
 import numpy as np
-from machine import cpu_model, window_rates
+from machine import cpu_model, scaling_scene, window_rates
 from numba import njit
 
-from ase_needles import EventDrivenDynamics, needle_gas, sphere_gas
+from ase_needles import EventDrivenDynamics
 from ase_needles import engine as eng
 from ase_needles.vec import prefetch
 
@@ -104,10 +104,7 @@ def _predictions(p, bk, order, ahead):
 
 def prediction_costs(kind, n, predictions=PREDICTIONS, seed=0):
     """Nanoseconds per full prediction in the three orders (see the module docstring)."""
-    if kind == "needles":
-        atoms, e = needle_gas(n, 0.72, seed=1), 0.8
-    else:
-        atoms, e = sphere_gas(n, 0.30, seed=1), 1.0
+    atoms, e = scaling_scene(kind, n)
     dyn = EventDrivenDynamics(atoms, 1.0, restitution=e, progress=False)
     dyn.run_until(collisions_per_particle=0.2)  # ends synchronised: every tref is 0
     p, bk = dyn.engine.particles, dyn.engine.book
@@ -130,10 +127,7 @@ def prediction_costs(kind, n, predictions=PREDICTIONS, seed=0):
 def collision_cost(kind, n, window, repeats=5):
     """Nanoseconds of CPU time per collision of a whole run of the scene (median of
     ``repeats`` windows of ``window`` collisions, after 2 collisions per particle)."""
-    if kind == "needles":
-        atoms, e = needle_gas(n, 0.72, seed=1), 0.8
-    else:
-        atoms, e = sphere_gas(n, 0.30, seed=1), 1.0
+    atoms, e = scaling_scene(kind, n)
     dyn = EventDrivenDynamics(atoms, 1.0, restitution=e, progress=False)
     dyn.run_until(collisions_per_particle=2.0)
     return 1e9 / float(np.median(window_rates(dyn, window, repeats, time.thread_time)))
@@ -164,7 +158,7 @@ def main(argv=None):
             print(f"  {kind:>8} N={n:>9,}: cache {c['cache']:6.0f}, random "
                   f"{c['random']:6.0f} (x{c['random'] / c['cache']:.2f}), random+ahead "
                   f"{c['random+ahead']:6.0f} (x{c['random+ahead'] / c['cache']:.2f}); "
-                  f"that prediction alone adds at least {extra / base:+.0%} to a collision",
+                  f"prefetched, that prediction adds {extra / base:+.0%} to a collision",
                   flush=True)
 
 

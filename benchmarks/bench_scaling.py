@@ -25,7 +25,7 @@ import subprocess
 import sys
 import time
 
-from machine import cpu_model, window_rates
+from machine import cpu_model, scaling_scene, window_rates
 
 NEEDLES_N = (1_000, 10_000, 100_000)
 SPHERES_N = (1_000, 10_000, 100_000, 1_000_000)
@@ -56,13 +56,10 @@ def peak_rss_bytes():
 
 def run_scene(kind, n, window, repeats):
     """Build, warm up and time one scene in this process; return a dict of results."""
-    from ase_needles import EventDrivenDynamics, needle_gas, sphere_gas
+    from ase_needles import EventDrivenDynamics
 
     t0 = time.perf_counter()
-    if kind == "needles":
-        atoms, e = needle_gas(n, 0.72, seed=1), 0.8
-    else:
-        atoms, e = sphere_gas(n, 0.30, seed=1), 1.0
+    atoms, e = scaling_scene(kind, n)
     t1 = time.perf_counter()
     dyn = EventDrivenDynamics(atoms, 1.0, restitution=e, progress=False)
     t2 = time.perf_counter()

@@ -25,3 +25,13 @@ def window_rates(dyn, window, repeats, clock):
         dyn.run_until(collisions=c0 + window)
         rates.append(window / (clock() - start))
     return rates
+
+
+def scaling_scene(kind, n):
+    """The scenes of the scaling benchmarks: ``(atoms, restitution)`` for needles at
+    ``n L^3 = 0.72``, ``e = 0.8``, or elastic spheres at packing fraction 0.3."""
+    from ase_needles import needle_gas, sphere_gas
+
+    if kind == "needles":
+        return needle_gas(n, 0.72, seed=1), 0.8
+    return sphere_gas(n, 0.30, seed=1), 1.0
