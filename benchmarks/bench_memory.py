@@ -19,6 +19,9 @@ Two measurements, the second without the event loop's bookkeeping:
      event loop could hide if it knew its next three events in advance (its
      ``_runner_up`` guess of the next one is right about 9 times in 10).
 
+   From ``10^4`` particles on, the cost of a cell crossing (``engine._cross``) is
+   measured too, in cache order and at random, each particle crossing once.
+
 Every collision brings at least one prediction at a random place (events come at random
 places in a gas), so ``random+ahead - cache``, divided by the cost of a whole collision
 in a scene that fits in cache (measured here too, as in ``bench_scaling.py``), estimates
@@ -49,6 +52,8 @@ SPHERES_N = (1_000, 10_000, 100_000, 1_000_000)
 PREDICTIONS = 100_000
 #: passes over the predictions; the fastest is kept (the machine is shared)
 PASSES = 5
+#: crossings are timed from this size on (a pass needs enough particles to cross once)
+CROSSINGS_MIN_N = 10_000
 
 
 @njit(cache=True)
@@ -124,13 +129,49 @@ def prediction_costs(kind, n, predictions=PREDICTIONS, seed=0):
     return out
 
 
+@njit(cache=True)
+def _crossings(p, bk, order):
+    for i in order:
+        eng._cross(p, bk, i, bk.cross_time[i])
+
+
+def crossing_costs(kind, n, passes=PASSES, seed=0):
+    """Nanoseconds per cell crossing (``engine._cross``: the move to the next cell and
+    the search of the layer of 9 cells it brings into reach), in cache order and at
+    random, each pass on particles that have not crossed yet and whose next event is a
+    crossing."""
+    atoms, e = scaling_scene(kind, n)
+    dyn = EventDrivenDynamics(atoms, 1.0, restitution=e, progress=False)
+    dyn.run_until(collisions_per_particle=0.2)
+    p, bk = dyn.engine.particles, dyn.engine.book
+    crossing = np.flatnonzero(bk.cross_time < bk.coll_time)
+    crossing = np.random.default_rng(seed).permutation(crossing)
+    m = len(crossing) // (2 * passes)
+    _crossings(p, bk, crossing[:0])  # compile
+    out = {"cache": np.inf, "random": np.inf}
+    for k in range(passes):
+        for j, name in enumerate(out):
+            some = crossing[(2 * k + j) * m:(2 * k + j + 1) * m]
+            order = np.sort(some) if name == "cache" else some
+            start = time.thread_time()
+            _crossings(p, bk, order)
+            out[name] = min(out[name], (time.thread_time() - start) / m * 1e9)
+    return out
+
+
 def collision_cost(kind, n, window, repeats=5):
     """Nanoseconds of CPU time per collision of a whole run of the scene (median of
-    ``repeats`` windows of ``window`` collisions, after 2 collisions per particle)."""
+    ``repeats`` windows of ``window`` collisions, after 2 collisions per particle), and
+    the cell crossings per collision in those windows."""
     atoms, e = scaling_scene(kind, n)
     dyn = EventDrivenDynamics(atoms, 1.0, restitution=e, progress=False)
     dyn.run_until(collisions_per_particle=2.0)
-    return 1e9 / float(np.median(window_rates(dyn, window, repeats, time.thread_time)))
+    before = dyn.statistics()
+    rates = window_rates(dyn, window, repeats, time.thread_time)
+    after = dyn.statistics()
+    crossings = ((after["crossings"] - before["crossings"])
+                 / (after["collisions"] - before["collisions"]))
+    return 1e9 / float(np.median(rates)), crossings
 
 
 def main(argv=None):
@@ -150,8 +191,9 @@ def main(argv=None):
         sizes = NEEDLES_N if kind == "needles" else SPHERES_N
         # the whole cost of a collision where everything is in cache, against which the
         # out-of-cache prediction that every collision brings is weighed
-        base = collision_cost(kind, sizes[0], 20_000 if kind == "needles" else 300_000)
-        print(f"  {kind}: a collision at N={sizes[0]:,} (all in cache) costs {base:,.0f} ns")
+        base, per = collision_cost(kind, sizes[0], 20_000 if kind == "needles" else 300_000)
+        print(f"  {kind}: a collision at N={sizes[0]:,} (all in cache) costs {base:,.0f} ns; "
+              f"{per:.2f} cell crossings per collision")
         for n in sizes[:-1] if args.quick else sizes:
             c = prediction_costs(kind, n)
             extra = c["random+ahead"] - c["cache"]
@@ -160,6 +202,13 @@ def main(argv=None):
                   f"{c['random+ahead']:6.0f} (x{c['random+ahead'] / c['cache']:.2f}); "
                   f"prefetched, that prediction adds {extra / base:+.0%} to a collision",
                   flush=True)
+            if n >= CROSSINGS_MIN_N:
+                x = crossing_costs(kind, n)
+                print(f"  {'':>8} {'':>11}  a crossing: cache {x['cache']:6.0f}, random "
+                      f"{x['random']:6.0f} (x{x['random'] / x['cache']:.2f}); at random, "
+                      f"{per:.2f} of them add {per * (x['random'] - x['cache']) / base:+.0%} "
+                      "to a collision",
+                      flush=True)
 
 
 if __name__ == "__main__":
