@@ -107,12 +107,18 @@ def _predictions(p, bk, order, ahead):
         eng._predict(p, bk, order[k], 0.0, False)
 
 
-def prediction_costs(kind, n, predictions=PREDICTIONS, seed=0):
-    """Nanoseconds per full prediction in the three orders (see the module docstring)."""
+def _relaxed_engine(kind, n):
+    """The engine's particles and book of the scene after 0.2 collisions per particle,
+    synchronised (every ``tref`` is 0)."""
     atoms, e = scaling_scene(kind, n)
     dyn = EventDrivenDynamics(atoms, 1.0, restitution=e, progress=False)
-    dyn.run_until(collisions_per_particle=0.2)  # ends synchronised: every tref is 0
-    p, bk = dyn.engine.particles, dyn.engine.book
+    dyn.run_until(collisions_per_particle=0.2)
+    return dyn.engine.particles, dyn.engine.book
+
+
+def prediction_costs(kind, n, predictions=PREDICTIONS, seed=0):
+    """Nanoseconds per full prediction in the three orders (see the module docstring)."""
+    p, bk = _relaxed_engine(kind, n)
     orders = {"cache": np.arange(predictions) % n,
               "random": np.random.default_rng(seed).integers(0, n, predictions)}
     out = {}
@@ -140,10 +146,7 @@ def crossing_costs(kind, n, passes=PASSES, seed=0):
     the search of the layer of 9 cells it brings into reach), in cache order and at
     random, each pass on particles that have not crossed yet and whose next event is a
     crossing."""
-    atoms, e = scaling_scene(kind, n)
-    dyn = EventDrivenDynamics(atoms, 1.0, restitution=e, progress=False)
-    dyn.run_until(collisions_per_particle=0.2)
-    p, bk = dyn.engine.particles, dyn.engine.book
+    p, bk = _relaxed_engine(kind, n)
     crossing = np.flatnonzero(bk.cross_time < bk.coll_time)
     crossing = np.random.default_rng(seed).permutation(crossing)
     m = len(crossing) // (2 * passes)
