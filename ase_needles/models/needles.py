@@ -142,12 +142,21 @@ def _defer(bk, j, shift, lo, bound, hi, uj):
 
 
 def _finish_scan(p, bk, i, now, best, partner, kind, tally):
-    n = bk.scan_n[0]
-    if n == 0:
+    if bk.scan_n[0] == 0:
         return best, partner, kind, tally
-    bk.scan_n[0] = 0
-    order = bk.scan_order
-    val = bk.scan_val
+    # a call with only the arrays it reads: numba passes every array of ``p`` and ``bk``
+    # on the stack, and this hook's call with all of them cost 4% of a needle scene
+    return _search_deferred(p, bk.scan_n, bk.scan_order, bk.scan_val, bk.scan_idx,
+                            bk.settings, i, now, best, partner, kind, tally)
+
+
+@njit(**JIT)
+def _search_deferred(p, scan_n, order, val, scan_idx, settings, i, now, best, partner, kind,
+                     tally):
+    """Search the pairs that ``_pair_time`` kept for the end of the scan (``_defer``),
+    earliest possible contact first; the updated ``(best, partner, kind, tally)``."""
+    n = scan_n[0]
+    scan_n[0] = 0
     # the earliest possible contacts first (insertion sort: a few dozen pairs), so that
     # the first searches set the time that cuts the later ones short or makes them moot
     for a in range(1, n):
@@ -160,7 +169,7 @@ def _finish_scan(p, bk, i, now, best, partner, kind, tally):
         order[b + 1] = k
     ui = row(p.axis, i)
     wi = row(p.angular_velocity, i)
-    st = bk.settings[0]
+    st = settings[0]
     graze = st.graze
     ca_steps = st.ca_steps
     ca_switch = st.ca_switch
@@ -170,7 +179,7 @@ def _finish_scan(p, bk, i, now, best, partner, kind, tally):
         k = order[q]
         if not now + val[k, 3] < best:
             break  # this and every later pair cannot touch before the time found
-        j = bk.scan_idx[k]
+        j = scan_idx[k]
         r, v, _ = relative(p, i, j, (val[k, 0], val[k, 1], val[k, 2]), now)
         tau, status = nk.search_contact(
             r, v, ui, wi, (val[k, 5], val[k, 6], val[k, 7]), row(p.angular_velocity, j),
