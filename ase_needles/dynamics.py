@@ -6,17 +6,30 @@ samples, ``get_time()`` gives the simulation time, and ``atoms`` is in sync with
 engine at every sample. Between samples the engine processes every collision exactly;
 ``timestep`` is only the sampling interval.
 
-Hard bodies have no forces and no potential energy, so the class does not ask a
-calculator for either: it overrides ``_refresh_properties`` and writes its own log lines
-and extended-XYZ frames. ``atoms.get_kinetic_energy()`` stays the translational energy
-(ASE's definition from the momenta); the rotational energy is ``rotational_energy(atoms)``.
+Hard bodies have no forces and no potential energy. The dynamics never asks a
+calculator for either (``_refresh_properties`` does nothing), and gives ``atoms`` a
+``HardBodyCalculator`` that says so when none is attached, so that ASE's own tools work:
+``atoms.get_potential_energy()`` is 0, ``atoms.get_total_energy()`` the translational
+energy, and ``dyn.attach(ase.md.MDLogger(dyn, atoms, "md.log"), interval=10)`` logs.
+``logfile=`` writes ``HardBodyLogger``'s lines: ASE's ``MDLogger`` columns, then ours.
+``atoms.get_kinetic_energy()`` stays the translational energy (ASE's definition from the
+momenta); the rotational energy is ``rotational_energy(atoms)``.
+
+Callbacks may change the state, as with ASE's own dynamics: after each attached
+callback the dynamics compares ``atoms`` with what it last wrote there and, if positions,
+momenta, masses, the cell, the periodic images or any array of the particle model
+changed, validates the new state as at the start and rebuilds the engine from it
+(``resync``; the cost is that of building the engine, one prediction per particle).
 """
 
 import math
+import os
 import sys
 import warnings
 
 import numpy as np
+from ase.calculators.calculator import Calculator, all_changes
+from ase.md.logger import MDLogger
 from ase.md.md import MolecularDynamics
 from tqdm.auto import tqdm
 
@@ -58,6 +71,150 @@ def _model_arrays(model, atoms):
     return {name: atoms.arrays[name] for name in model.arrays}
 
 
+#: the per-particle array of periodic images (integers): ``positions + image @ cell`` is
+#: the unwrapped position; written in every trajectory frame
+IMAGE = "image"
+#: trajectory file names written as extended XYZ at full precision (``ExtxyzWriter``)
+EXTXYZ_SUFFIXES = (".extxyz", ".xyz")
+
+
+def _check_trajectory(trajectory):
+    """Refuse, before any work, a trajectory that could not hold the scene's state."""
+    if trajectory is None:
+        return
+    from ase.io.trajectory import TrajectoryWriter
+
+    if isinstance(trajectory, TrajectoryWriter):
+        raise ValueError(
+            "trajectory: an ase.io.Trajectory keeps positions, momenta, masses, the cell "
+            "and info, but not the per-particle arrays of a scene (axis, angular_velocity, "
+            "length, inertia, diameter, image), so a run could be neither resumed nor "
+            "analysed from it; give a file name ending in .extxyz instead")
+    if hasattr(trajectory, "write"):
+        return  # any other open writer: the caller's choice
+    name = os.fspath(trajectory)
+    suffix = os.path.splitext(name)[1].lower()
+    if suffix in EXTXYZ_SUFFIXES:
+        return
+    if suffix == ".traj":
+        why = ("ASE's Trajectory format (.traj) keeps positions, momenta, masses, the cell "
+               "and info, but not the per-particle arrays of a scene (axis, "
+               "angular_velocity, length, inertia, diameter, image), so a run could be "
+               "neither resumed nor analysed from it")
+    else:
+        why = (f"no format that can hold the scene's state is known by the extension "
+               f"{suffix or '(none)'!r}")
+    stem = os.path.splitext(os.path.basename(name))[0] or "md"
+    raise ValueError(
+        f"trajectory={name!r}: {why}; use {stem}.extxyz (extended XYZ at full precision, "
+        "read by ase.io.read, ase gui, MDAnalysis and OVITO)")
+
+
+class HardBodyCalculator(Calculator):
+    """The ASE calculator of hard bodies: zero potential energy and zero forces.
+
+    Hard needles and spheres interact only at contact, through the collisions the
+    dynamics processes exactly, so there is no potential energy and no force between
+    collisions. ``EventDrivenDynamics`` attaches one to ``atoms`` that have no
+    calculator, which is what ASE's tools need: ``atoms.get_potential_energy()``,
+    ``atoms.get_total_energy()`` (translational energy only, as ASE defines it) and
+    ``ase.md.MDLogger``. Stress is not implemented: the collisional pressure of a hard
+    gas is not a potential's virial.
+    """
+
+    implemented_properties = ["energy", "free_energy", "energies", "forces"]
+    name = "hardbody"
+
+    def calculate(self, atoms=None, properties=("energy",), system_changes=all_changes):
+        super().calculate(atoms, properties, system_changes)
+        n = len(self.atoms)
+        self.results = {"energy": 0.0, "free_energy": 0.0, "energies": np.zeros(n),
+                        "forces": np.zeros((n, 3))}
+
+
+class HardBodyLogger(MDLogger):
+    """ASE's ``MDLogger`` with the columns of a granular gas after its own.
+
+    The first columns are ``MDLogger``'s, computed as ASE computes them with the
+    reduced units read as ASE's (lengths in Angstrom, masses in amu, energies in eV):
+    ``Time[ps]`` is ``get_time() / (1000 fs)`` (ASE's time unit is 10.18 fs),
+    ``Etot[eV]``, ``Epot[eV]`` (0: hard bodies) and ``Ekin[eV]`` (translational, ASE's
+    ``get_kinetic_energy``), and ``T[K]`` (ASE's ``get_temperature``,
+    ``2 Ekin / (3 N k_B)`` in kelvin: ``T[K] * ase.units.kB`` is ``T_tr``). Then, in
+    reduced units: ``t`` (the simulation time), ``Coll/N`` (collisions per particle),
+    and for scenes that rotate ``Erot`` (rotational energy), ``T_tr`` and ``T_rot``
+    (temperatures as energies, ``analysis.temperatures``).
+
+    Numbers are written with 7 significant digits (``MDLogger``'s fixed decimals would
+    round a cooled gas to zero). Energies are totals, or per particle with
+    ``peratom=True``, as in ``MDLogger``.
+
+    Parameters
+    ----------
+    dyn : EventDrivenDynamics
+        The dynamics (a weak reference is kept).
+    atoms : ase.Atoms
+        Its atoms.
+    logfile : str, path or file
+        ``"-"`` for standard output.
+    header, peratom, mode, comm
+        As for ``ase.md.MDLogger``.
+    """
+
+    def __init__(self, dyn, atoms, logfile, header=True, peratom=False, mode="a",
+                 **kwargs):
+        super().__init__(dyn, atoms, logfile, header=False, peratom=peratom, mode=mode,
+                         **kwargs)
+        self.rotating = dyn.model.rotational_dof > 0
+        per = "/N" if peratom else ""
+        names = ["Time[ps]", f"Etot{per}[eV]", f"Epot{per}[eV]", f"Ekin{per}[eV]",
+                 "T[K]", "t", "Coll/N"]
+        if self.rotating:
+            names += [f"Erot{per}[eV]", "T_tr", "T_rot"]
+        self.hdr = " ".join(f"{x:>14}" for x in names)
+        self.fmt = " ".join(["%14.7g"] * len(names)) + "\n"
+        if header:
+            self.logfile.write(self.hdr + "\n")
+            self.logfile.flush()
+
+    def _potential_energy(self):
+        return 0.0  # hard bodies, whatever calculator the user attached
+
+    def __call__(self):
+        from ase import units
+
+        a = self.atoms
+        n = len(a)
+        scale = 1.0 / n if self.peratom else 1.0
+        model = self.dyn.model
+        arrays = _model_arrays(model, a)
+        e_tr, e_rot = model.energies(a.get_masses(), a.get_velocities(), arrays)
+        row = [self.dyn.get_time() / (1000 * units.fs), e_tr * scale, 0.0, e_tr * scale,
+               a.get_temperature(), self.dyn.get_time(), self.dyn.collisions_per_particle]
+        if self.rotating:
+            t_tr, t_rot = model.temperatures(a.get_masses(), a.get_velocities(), arrays)
+            row += [e_rot * scale, t_tr, t_rot]
+        self.logfile.write(self.fmt % tuple(row))
+        self.logfile.flush()
+
+
+def _images(atoms):
+    """The periodic images ``atoms`` carry (``IMAGE``), checked; ``None`` if none."""
+    image = atoms.arrays.get(IMAGE)
+    if image is None:
+        return None
+    image = np.asarray(image)
+    if image.shape != (len(atoms), 3) or image.dtype.kind not in "iu":
+        raise ValueError(f"atoms.arrays[{IMAGE!r}] must be integers of shape "
+                         f"({len(atoms)}, 3) (periodic images), got {image.dtype} "
+                         f"{image.shape}")
+    return image
+
+
+def _name(function):
+    return getattr(function, "__qualname__", None) or repr(function)
+
+
 class EventDrivenDynamics(MolecularDynamics):
     """Exact event-driven dynamics of inelastic hard needles or spheres, smooth or rough.
 
@@ -79,11 +236,19 @@ class EventDrivenDynamics(MolecularDynamics):
         (``sphere_gas(..., rot_temperature=...)``). A collision made elastic by the TC
         model is also smooth.
     trajectory : str, path or writer, optional
-        Extended-XYZ file receiving every ``loginterval``-th sample at full precision,
-        flushed per frame; or any open object with ``write(atoms)``.
+        File receiving every ``loginterval``-th sample, flushed per frame: a name ending
+        in ``.extxyz`` or ``.xyz`` gets extended XYZ at full precision
+        (``ase_needles.io``), with the periodic images (``atoms.arrays["image"]``) so
+        that the unwrapped motion is known. Other names are refused with a
+        ``ValueError`` before anything runs, ``.traj`` too: ASE's Trajectory format
+        cannot hold the scene's per-particle arrays (nor can an open
+        ``ase.io.Trajectory``, refused likewise). Any other open object with
+        ``write(atoms)`` is called with ``atoms``.
     logfile : str or file, optional
-        ``"-"`` for standard output. Columns: time, collisions per particle, ``E_tr`` and
-        ``E_rot`` per particle, ``T_tr/T_rot`` (rotation columns only for needles).
+        ``"-"`` for standard output. A ``HardBodyLogger``: ASE's ``MDLogger`` columns
+        (``Time[ps]``, ``Etot[eV]``, ``Epot[eV]``, ``Ekin[eV]``, ``T[K]``, the reduced
+        units read as ASE's), then the simulation time ``t``, ``Coll/N`` and, for
+        rotating scenes, ``Erot``, ``T_tr`` and ``T_rot``.
     loginterval : int
         Samples between log lines and trajectory frames.
     collision_time : float or "adaptive", optional
@@ -130,6 +295,7 @@ class EventDrivenDynamics(MolecularDynamics):
                              f"got {search_horizon!r}")
         if int(loginterval) < 1:
             raise ValueError(f"loginterval must be a positive integer, got {loginterval!r}")
+        _check_trajectory(trajectory)
         self.model = self._scene_model(atoms)
         # "auto": off until a collapse; "adaptive": t_c follows the mean free time
         if collision_time is None or isinstance(collision_time, str):
@@ -154,22 +320,28 @@ class EventDrivenDynamics(MolecularDynamics):
         self.initial_energy = float(atoms.info.get("initial_energy", self._energy_of_atoms()))
         self._build_engine()
         self._update_collision_time()
+        if atoms.calc is None:
+            atoms.calc = HardBodyCalculator()
 
         self._skip_first_frame = bool(append_trajectory)
+        #: observers known not to change ``atoms``: no comparison after them
+        self._readers = []
         self.trajectory = None
         if hasattr(trajectory, "write"):
-            # an open writer (e.g. ase.io.Trajectory): the caller closes it
+            # an open writer: the caller closes it
             self.trajectory = trajectory
             self.attach(trajectory.write, loginterval, self.atoms)
         elif trajectory is not None:
             self.trajectory = self.closelater(ExtxyzWriter(trajectory,
                                                            append=append_trajectory))
             self.attach(self.trajectory.write, loginterval, self.atoms)
-        self._log = None
+            self._readers.append(self.trajectory.write)
+        self.logger = None
         if logfile is not None:
-            self._log = self.openfile(logfile, comm=self.comm, mode="a")
-            self._log_header_written = False
-            self.attach(self._write_log, loginterval)
+            self.logger = self.closelater(HardBodyLogger(self, atoms, logfile,
+                                                         comm=self.comm))
+            self.attach(self.logger, loginterval)
+            self._readers.append(self.logger)
 
     # ------------------------------------------------------------------ engine and sync
 
@@ -189,11 +361,19 @@ class EventDrivenDynamics(MolecularDynamics):
         # the scene is validated already (_scene_model): no second detect()
         tau = self.model.mean_free_time(a.get_volume(), a.get_masses(), a.get_velocities(),
                                         arrays)
+        old = getattr(self, "engine", None)
         self.engine = eng.EventEngine(
             self.model, a.positions, a.get_velocities(), a.get_masses(), arrays,
             np.diag(np.asarray(a.cell)), law=self.law, collision_time=self.collision_time,
             graze=self.graze, time=float(a.info.get("time", 0.0)),
-            collisions=int(a.info.get("collisions", 0)), horizon=self._horizon(tau))
+            collisions=int(a.info.get("collisions", 0)), horizon=self._horizon(tau),
+            image=_images(a))
+        if old is not None:
+            # a rebuilt engine (a changed state) continues the event statistics
+            counts = self.engine.book.counters[0]
+            for name, value in old.counters().items():
+                if name != "collisions":
+                    counts[name] = value
         self._sync_atoms()
 
     def _horizon(self, tau):
@@ -225,22 +405,71 @@ class EventDrivenDynamics(MolecularDynamics):
             self.collision_time = float(eng.collision_time(self.engine.book.settings))
         a.info["collision_time"] = self.collision_time
         a.info["initial_energy"] = self.initial_energy
+        a.arrays[IMAGE] = self.engine.images()
         self._synced = self._fingerprint()
 
-    def _fingerprint(self):
+    def _state_arrays(self):
+        """What a user may change in ``atoms`` that the engine holds, by name (no copies)."""
         a = self.atoms
-        parts = [a.positions, a.get_momenta(), a.get_masses(), np.asarray(a.cell)]
-        parts += [a.arrays[name] for name in self.model.arrays if name in a.arrays]
-        return [np.array(x, copy=True) for x in parts]
+        out = {"positions": a.positions, "momenta": a.arrays.get("momenta"),
+               "masses": a.arrays.get("masses"), "numbers": a.numbers,
+               "cell": np.asarray(a.cell), IMAGE: a.arrays.get(IMAGE)}
+        for name in self.model.arrays:
+            out[name] = a.arrays.get(name)
+        return out
+
+    def _fingerprint(self):
+        return {name: None if x is None else np.array(x, copy=True)
+                for name, x in self._state_arrays().items()}
+
+    def _changed(self):
+        """Whether ``atoms`` differ from the state last written into them."""
+        now = self._state_arrays()
+        if now.keys() != self._synced.keys():
+            return True
+        for name, x in now.items():
+            y = self._synced[name]
+            if (x is None) != (y is None) or (
+                    x is not None and (x.shape != y.shape or not np.array_equal(x, y))):
+                return True
+        return False
+
+    def resync(self):
+        """Rebuild the engine from ``atoms`` (validated as at the start).
+
+        Called by the dynamics after any callback that changed ``atoms`` and before a
+        run if ``atoms`` changed since the last sample; call it after changing
+        ``atoms`` outside those. The time, the collision count, the periodic images and
+        the event statistics carry on. Its cost is that of building the engine: a
+        prediction per particle and the tree (measured in ``README.md``, "Callbacks").
+        """
+        self.model = self._scene_model(self.atoms)
+        self._build_engine()
 
     def _pick_up_changes(self):
         """Rebuild the engine if the user changed ``atoms`` since the last sample."""
-        now = self._fingerprint()
-        if len(now) != len(self._synced) or any(
-                x.shape != y.shape or not np.array_equal(x, y)
-                for x, y in zip(now, self._synced, strict=True)):
-            self.model = self._scene_model(self.atoms)
-            self._build_engine()
+        if self._changed():
+            self.resync()
+
+    def call_observers(self):
+        """Call the attached observers as ASE does (every ``interval``-th sample; a
+        non-positive ``interval`` only at that sample), picking up any change a callback
+        makes to ``atoms`` right after it (``resync``)."""
+        for function, interval, args, kwargs in self.observers:
+            due = (self.nsteps % interval == 0) if interval > 0 else (
+                self.nsteps == abs(interval))
+            if not due:
+                continue
+            function(*args, **kwargs)
+            if any(function is r or function == r for r in self._readers):
+                continue
+            if self._changed():
+                try:
+                    self.resync()
+                except ValueError as err:
+                    raise ValueError(f"after the callback {_name(function)} at sample "
+                                     f"{self.nsteps} (t = {self.get_time():.6g}): {err}"
+                                     ) from err
 
     def _scene_model(self, atoms):
         """The validated model of ``atoms``, which must be able to run the law."""
@@ -472,26 +701,3 @@ class EventDrivenDynamics(MolecularDynamics):
     def _energy_of_engine(self):
         p = self.engine.particles
         return sum(self.model.energies(p.mass, p.vel, self._engine_arrays()))
-
-    def _write_log(self):
-        n = len(self.atoms)
-        a = self.atoms
-        e_tr, e_rot = self.model.energies(a.get_masses(), a.get_velocities(),
-                                          _model_arrays(self.model, a))
-        e_tr /= n
-        e_rot /= n
-        rotating = self.model.rotational_dof > 0
-        if not self._log_header_written:
-            head = f"{'Time':>14} {'Coll/N':>12} {'E_tr/N':>14}"
-            if rotating:
-                head += f" {'E_rot/N':>14} {'T_tr/T_rot':>12}"
-            self._log.write(head + "\n")
-            self._log_header_written = True
-        line = f"{self.get_time():14.7g} {self.collisions_per_particle:12.6g} {e_tr:14.7g}"
-        if rotating:
-            t_tr, t_rot = self.model.temperatures(a.get_masses(), a.get_velocities(),
-                                                  _model_arrays(self.model, a))
-            ratio = t_tr / t_rot if t_rot > 0 else math.inf
-            line += f" {e_rot:14.7g} {ratio:12.6g}"
-        self._log.write(line + "\n")
-        self._log.flush()

@@ -62,6 +62,10 @@ def _columns(atoms, model):
     return cols
 
 
+#: the periodic images of the dynamics (``EventDrivenDynamics``), written when present
+IMAGE = "image"
+
+
 def format_frame(atoms):
     """The extended-XYZ text of one frame.
 
@@ -71,15 +75,18 @@ def format_frame(atoms):
     n = len(atoms)
     model = _model(atoms)
     cols = [("pos", atoms.positions)] + _columns(atoms, model)
+    images = [(IMAGE, atoms.arrays[IMAGE])] if IMAGE in atoms.arrays else []
     viewer = model.viewer_columns(atoms.arrays)
     props = ["species:S:1"]
     blocks = []
     formats = []
-    for k, (name, value) in enumerate(cols + viewer):
+    for k, (name, value) in enumerate(cols + images + viewer):
         value = np.asarray(value, dtype=np.float64).reshape(n, -1)
-        props.append(f"{name}:R:{value.shape[1]}")
+        integer = k >= len(cols) and k < len(cols) + len(images)
+        props.append(f"{name}:{'I' if integer else 'R'}:{value.shape[1]}")
         blocks.append(value)
-        formats += [_SCALAR if k < len(cols) else _VIEWER] * value.shape[1]
+        form = "%d" if integer else _SCALAR if k < len(cols) else _VIEWER
+        formats += [form] * value.shape[1]
     lattice = " ".join(repr(float(x)) for x in np.asarray(atoms.cell).T.reshape(9, order="F"))
     info = dict(atoms.info)
     info["pbc"] = atoms.get_pbc()

@@ -78,6 +78,8 @@ FORMAT = "EXTXYZ"
 INDEX_BLOCK = 1 << 26
 
 _POSITION_NAMES = ("pos", "positions")
+#: the periodic images a frame of ``EventDrivenDynamics`` carries
+IMAGE = "image"
 _VELOCITY_NAMES = ("velo", "vel", "velocities")
 #: Timestep data keys that MDAnalysis owns: comment-line keys of these names are skipped
 _RESERVED = ("dt", "time_offset")
@@ -267,7 +269,7 @@ def _velocities(arrays):
     return None
 
 
-def _fill_timestep(ts, frame, lattice, info, arrays, old_keys):
+def _fill_timestep(ts, frame, lattice, info, arrays, old_keys, unwrap=True):
     """Write one frame's content into an MDAnalysis ``Timestep``; return its data keys."""
     ts.frame = frame
     for key in old_keys:
@@ -276,6 +278,9 @@ def _fill_timestep(ts, frame, lattice, info, arrays, old_keys):
     positions = next((arrays[n] for n in _POSITION_NAMES if n in arrays), None)
     if positions is None:
         raise ValueError("frame has no 'pos' column")
+    image = arrays.get(IMAGE)
+    if unwrap and image is not None and lattice is not None:
+        positions = positions + np.asarray(image, dtype=np.float64) @ lattice
     ts.positions = positions
     velocities = _velocities(arrays)
     if velocities is not None:
@@ -332,8 +337,9 @@ class ExtxyzReader(base.ReaderBase):
     _Timestep = Timestep
 
     @store_init_arguments
-    def __init__(self, filename, **kwargs):
+    def __init__(self, filename, unwrap=True, **kwargs):
         super().__init__(filename, **kwargs)
+        self.unwrap = bool(unwrap)
         self.n_atoms, self._offsets = index_frames(self.filename)
         self.n_frames = len(self._offsets) - 1
         if self.n_frames < 1:
@@ -358,7 +364,8 @@ class ExtxyzReader(base.ReaderBase):
     def _read_frame(self, frame):
         lattice, info, arrays = read_frame_arrays(self._read_block(frame), self.n_atoms,
                                                   self._layouts)
-        self._keys = _fill_timestep(self.ts, frame, lattice, info, arrays, self._keys)
+        self._keys = _fill_timestep(self.ts, frame, lattice, info, arrays, self._keys,
+                                    self.unwrap)
         return self.ts
 
     def _read_next_timestep(self, ts=None):
@@ -479,9 +486,10 @@ class AtomsReader(base.ReaderBase):
     _Timestep = Timestep
 
     @store_init_arguments
-    def __init__(self, filename, **kwargs):
+    def __init__(self, filename, unwrap=True, **kwargs):
         frames = filename if isinstance(filename, AtomsFrames) else AtomsFrames(filename)
         super().__init__(repr(frames), **kwargs)
+        self.unwrap = bool(unwrap)
         self._frames = frames.frames
         self.n_atoms = len(self._frames[0])
         self.n_frames = len(self._frames)
@@ -492,7 +500,8 @@ class AtomsReader(base.ReaderBase):
 
     def _read_frame(self, frame):
         lattice, info, arrays = _arrays_of_atoms(self._frames[frame])
-        self._keys = _fill_timestep(self.ts, frame, lattice, info, arrays, self._keys)
+        self._keys = _fill_timestep(self.ts, frame, lattice, info, arrays, self._keys,
+                                    self.unwrap)
         return self.ts
 
     def _read_next_timestep(self, ts=None):

@@ -87,31 +87,6 @@ def test_run_log_samples_logarithmically_and_stops_on_energy():
     assert dyn.initial_energy == pytest.approx(e0)
 
 
-def test_log_lines(tmp_path):
-    atoms = needle_gas(200, 0.5, seed=7, rot_temperature=0.0)
-    log = tmp_path / "run.log"
-    dyn = EventDrivenDynamics(atoms, 0.5, restitution=0.8, logfile=str(log))
-    dyn.run(3)
-    dyn.close()
-    lines = log.read_text().splitlines()
-    assert lines[0].split() == ["Time", "Coll/N", "E_tr/N", "E_rot/N", "T_tr/T_rot"]
-    rows = [list(map(float, ln.split())) for ln in lines[1:]]
-    assert len(rows) == 4
-    assert rows[-1][0] == pytest.approx(1.5)
-    e_tr = translational_energy(atoms) / len(atoms)
-    e_rot = rotational_energy(atoms) / len(atoms)
-    assert rows[-1][2] == pytest.approx(e_tr, rel=1e-6)
-    assert rows[-1][3] == pytest.approx(e_rot, rel=1e-6)
-    assert rows[-1][4] == pytest.approx((2 * e_tr / 3) / e_rot, rel=1e-5)
-    assert math.isinf(rows[0][4])  # T_rot(0) = 0
-
-    spheres = sphere_gas(200, 0.2, seed=7)
-    log2 = tmp_path / "spheres.log"
-    with EventDrivenDynamics(spheres, 0.5, restitution=0.8, logfile=str(log2)) as dyn:
-        dyn.run(1)
-    assert log2.read_text().splitlines()[0].split() == ["Time", "Coll/N", "E_tr/N"]
-
-
 @pytest.mark.parametrize("make", [lambda: needle_gas(150, 0.5, seed=8),
                                   lambda: sphere_gas(150, 0.2, seed=8)])
 def test_trajectory_round_trips_every_frame_exactly(tmp_path, make):

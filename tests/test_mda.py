@@ -118,9 +118,13 @@ def test_every_frame_equals_ase_io_read(which, request):
     u = mda.Universe(path)
     back = ase.io.read(path, index=":")
     assert len(u.trajectory) == len(back) == FRAMES
+    assert np.any(back[-1].arrays["image"] != 0)
     for ts, atoms in zip(u.trajectory, back, strict=True):
-        # MDAnalysis keeps positions, velocities and the box in single precision
-        np.testing.assert_array_equal(ts.positions, atoms.positions.astype(np.float32))
+        # MDAnalysis keeps positions, velocities and the box in single precision; the
+        # positions are unwrapped by the periodic images the frames carry
+        unwrapped = atoms.positions + atoms.arrays["image"] @ np.asarray(atoms.cell)
+        np.testing.assert_array_equal(ts.positions, unwrapped.astype(np.float32))
+        np.testing.assert_array_equal(ts.data["image"], atoms.arrays["image"])
         np.testing.assert_array_equal(ts.velocities,
                                       atoms.get_velocities().astype(np.float32))
         np.testing.assert_array_equal(ts.dimensions,

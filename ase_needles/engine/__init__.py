@@ -105,6 +105,9 @@ class EventEngine:
     horizon : float
         Search horizon of full predictions (``search_horizon``), 0 for none; the
         dynamics class sets it from the mean free time and keeps it scaled with it.
+    image : ndarray (n, 3) of int, optional
+        Periodic images the particles are in already (a resumed run); the wrap of
+        positions outside the box adds to them. ``images()`` gives them as they go.
     sort : bool or None
         Relabel the particles in spatial order (``spatial_order``); ``None``: for scenes
         of at least ``SORT_MIN_PARTICLES``. The engine's arrays are then in its own order:
@@ -112,7 +115,8 @@ class EventEngine:
     """
 
     def __init__(self, model, positions, velocities, masses, arrays, box, *, law,
-                 collision_time, graze, time=0.0, collisions=0, horizon=0.0, sort=None):
+                 collision_time, graze, time=0.0, collisions=0, horizon=0.0, sort=None,
+                 image=None):
         self.model = model
         self.law = law
         pos = np.array(positions, dtype=np.float64)
@@ -121,7 +125,12 @@ class EventEngine:
         state = {name: np.array(arrays[name], dtype=np.float64) for name in model.arrays}
         state["mass"] = np.array(masses, dtype=np.float64)
         ncell = np.maximum(np.floor(box / model.reach(state)).astype(np.int64), 1)
-        pos %= box  # wrapped before their cells are known
+        # wrapped before their cells are known; the wrap is counted in the images
+        wrapped = pos % box
+        shift = np.rint((pos - wrapped) / box).astype(np.int64)
+        pos = wrapped
+        if image is not None:
+            shift += np.asarray(image, dtype=np.int64)
         vel = np.array(velocities, dtype=np.float64)
         if sort is None:
             sort = n >= SORT_MIN_PARTICLES
@@ -130,6 +139,7 @@ class EventEngine:
         if self.order is not None:
             pos, vel = pos[self.order], vel[self.order]
             state = {name: a[self.order] for name, a in state.items()}
+            shift = shift[self.order]
         self.particles = model.pack(pos, vel, state)
         leaves = _next_pow2(max(n, 2))
         scan = n if model.deferred_search else 1
@@ -150,7 +160,9 @@ class EventEngine:
             "last_side": (n, np.float64, 0.0),
             "tree": (2 * leaves, np.int64, 0),
             "tree_time": (2 * leaves, np.float64, np.inf),
+            "image": ((n, 3), np.int64, 0),
         })
+        a["image"][:] = shift
         settings = np.zeros(1, SETTINGS)
         s = settings[0]
         s["collision_time"] = collision_time
@@ -189,6 +201,11 @@ class EventEngine:
         out = np.empty_like(a)
         out[self.order] = a
         return out
+
+    def images(self):
+        """Periodic image of every particle, ``(n, 3)`` integers in the caller's order:
+        ``positions + image * box`` is the unwrapped position."""
+        return self.in_caller_order(self.book.image)
 
     @property
     def time(self):

@@ -153,12 +153,16 @@ def cross(p, bk, i, now):
     step = 1 if d % 2 == 0 else -1
     cx, cy, cz = cell_coords(bk, bk.cell[i])
     c = (cx, cy, cz)[k] + step
+    # a wrap at the box's face counts the periodic image, so the unwrapped motion
+    # (positions + image * box) stays known for MSDs
     if c >= bk.ncell[k]:
         c = 0
         p.pos[i, k] -= bk.box[k]
+        bk.image[i, k] += 1
     elif c < 0:
         c = bk.ncell[k] - 1
         p.pos[i, k] += bk.box[k]
+        bk.image[i, k] -= 1
     if k == 0:
         cx = c
     elif k == 1:
