@@ -1,5 +1,8 @@
 """MDAnalysis reader and topology parser for extended-XYZ trajectories of needles.
 
+The file format (writing, indexing, parsing) is ``ase_needles.extxyz``; this module is
+its MDAnalysis side.
+
 Importing this module (``import ase_needles`` does) registers, through MDAnalysis's
 reader and parser metaclasses,
 
@@ -32,7 +35,11 @@ frame 55 ms, and the process stays at 0.3 GB.
 
 Per frame:
 
-- ``ts.positions`` from ``pos``; ``ts.velocities`` from ``momenta / masses`` (or a
+- ``ts.positions`` from ``pos``, unwrapped by the frame's periodic images
+  (``pos + image @ lattice``, the ``image`` column ``EventDrivenDynamics`` writes), so
+  that MDAnalysis's ``EinsteinMSD`` and other analyses of the motion are right as they
+  are, with no ``NoJump`` transformation; ``Universe(filename, unwrap=False)`` gives
+  the wrapped positions (as do files without images, such as those of version 0.1); ``ts.velocities`` from ``momenta / masses`` (or a
   ``velo`` column); MDAnalysis keeps both in single precision (``float32``);
 - ``ts.dimensions`` from ``Lattice`` (``None`` without one), ``ts.data["lattice"]`` the
   cell vectors as rows in double precision;
@@ -54,7 +61,6 @@ frame's arrays for an atom group.
 """
 
 import numpy as np
-from ase.io.extxyz import key_val_str_to_dict
 from MDAnalysis.coordinates import base
 from MDAnalysis.coordinates.timestep import Timestep
 from MDAnalysis.core.topology import Topology
@@ -72,14 +78,20 @@ from MDAnalysis.lib.picklable_file_io import pickle_open
 from MDAnalysis.lib.util import store_init_arguments
 from MDAnalysis.topology.base import TopologyReaderBase
 
+from .extxyz import (
+    IMAGE,
+    INDEX_BLOCK,
+    frame_offsets,
+    parse_comment,
+    parse_frame,
+    parse_properties,
+    read_block,
+)
+
 #: the format name registered with MDAnalysis (also the extension it picks up)
 FORMAT = "EXTXYZ"
-#: bytes read per block while indexing a file
-INDEX_BLOCK = 1 << 26
 
 _POSITION_NAMES = ("pos", "positions")
-#: the periodic images a frame of ``EventDrivenDynamics`` carries
-IMAGE = "image"
 _VELOCITY_NAMES = ("velo", "vel", "velocities")
 #: Timestep data keys that MDAnalysis owns: comment-line keys of these names are skipped
 _RESERVED = ("dt", "time_offset")
@@ -89,39 +101,14 @@ _RESERVED = ("dt", "time_offset")
 # the file format
 
 
-def parse_properties(spec):
-    """Column layout from an extended-XYZ ``Properties`` string.
-
-    Parameters
-    ----------
-    spec : str
-        For example ``"species:S:1:pos:R:3:masses:R:1"``.
-
-    Returns
-    -------
-    list of (name, kind, first_token, n_tokens)
-        ``kind`` is ``"S"``, ``"R"``, ``"I"`` or ``"L"``; ``first_token`` the column's
-        position among the whitespace-separated tokens of a particle line.
-    """
-    parts = spec.split(":")
-    if len(parts) % 3:
-        raise ValueError(f"malformed Properties string {spec!r}")
-    layout, first = [], 0
-    for j in range(0, len(parts), 3):
-        name, kind, count = parts[j], parts[j + 1].upper(), int(parts[j + 2])
-        if kind not in "SRIL" or count < 1:
-            raise ValueError(f"malformed Properties entry {name}:{kind}:{count}")
-        layout.append((name, kind, first, count))
-        first += count
-    return layout
-
-
 def index_frames(filename, block=INDEX_BLOCK):
-    """Byte offsets of the frames of an extended-XYZ file, in one pass.
+    """Byte offsets of the frames of an extended-XYZ file, in one pass
+    (``extxyz.frame_offsets``).
 
     Every frame must hold the number of particles given on the file's first line (a
     ``Universe`` has a fixed number of atoms); a frame that does not raises
-    ``ValueError``. An incomplete last frame is left out.
+    ``ValueError``. An incomplete last frame is left out; one whose last line only lacks
+    its newline counts.
 
     Returns
     -------
@@ -131,123 +118,23 @@ def index_frames(filename, block=INDEX_BLOCK):
     """
     with open(filename, "rb") as f:
         first = f.readline()
-        try:
-            n_atoms = int(first.split()[0])
-        except (ValueError, IndexError):
-            raise ValueError(f"{filename}: the first line must give the number of "
-                             f"particles, got {first[:80]!r}") from None
-        per_frame = n_atoms + 2
-        f.seek(0)
-        ends = []
-        lines = 0  # newlines seen before the current block
-        position = 0
-        last_byte = b"\n"
-        while True:
-            chunk = f.read(block)
-            if not chunk:
-                break
-            newline = np.flatnonzero(np.frombuffer(chunk, dtype=np.uint8) == 10)
-            # the newline ending line l (0-based) ends a frame when (l + 1) % per_frame == 0
-            first_end = (-lines - 1) % per_frame
-            ends.append(newline[first_end::per_frame] + position + 1)
-            lines += len(newline)
-            position += len(chunk)
-            last_byte = chunk[-1:]
-        if last_byte != b"\n" and position > 0 and (lines + 1) % per_frame == 0:
-            ends.append(np.array([position]))  # last line without its newline
-        offsets = np.concatenate([[0]] + ends).astype(np.int64)
-        # every frame must start with the same particle count
-        for k, start in enumerate(offsets[:-1]):
-            f.seek(start)
-            head = f.readline().split()
-            if not head or int(head[0]) != n_atoms:
-                raise ValueError(
-                    f"{filename}: frame {k} does not hold {n_atoms} particles as the first "
-                    f"does (line: {head[:1]}); a Universe needs the same number in every "
-                    "frame")
+    try:
+        n_atoms = int(first.split()[0])
+    except (ValueError, IndexError):
+        raise ValueError(f"{filename}: the first line must give the number of "
+                         f"particles, got {first[:80]!r}") from None
+    counts, offsets = frame_offsets(filename, block, unterminated=True)
+    unequal = np.flatnonzero(counts != n_atoms)
+    if len(unequal):
+        k = int(unequal[0])
+        raise ValueError(
+            f"{filename}: frame {k} does not hold {n_atoms} particles as the first does "
+            f"(it holds {counts[k]}); a Universe needs the same number in every frame")
     return n_atoms, offsets
 
 
-def _parse_comment(comment):
-    info = key_val_str_to_dict(comment)
-    lattice = info.pop("Lattice", None)
-    spec = info.pop("Properties", "species:S:1:pos:R:3")
-    info.pop("pbc", None)
-    if lattice is not None:
-        lattice = np.asarray(lattice, dtype=np.float64).reshape(3, 3)
-    return lattice, spec, info
-
-
-class _Layout:
-    """What to read from each particle line, for one ``Properties`` string."""
-
-    def __init__(self, spec):
-        self.columns = parse_properties(spec)
-        self.n_tokens = sum(c[3] for c in self.columns)
-        numeric = [c for c in self.columns if c[1] in "RI"]
-        self.usecols = [c[2] + j for c in numeric for j in range(c[3])]
-        self.fields = []  # (name, kind, slice into the numeric block, n_tokens)
-        k = 0
-        for name, kind, _, count in numeric:
-            self.fields.append((name, kind, slice(k, k + count), count))
-            k += count
-        self.species_token = next((c[2] for c in self.columns if c[0] == "species"), None)
-
-
-def _parse_block(body, n_atoms, layout):
-    """The numeric columns of ``n_atoms`` particle lines as one float64 array."""
-    lines = body.decode().splitlines()[:n_atoms]
-    if len(lines) != n_atoms:
-        raise EOFError(f"frame holds {len(lines)} particle lines, expected {n_atoms}")
-    if not layout.usecols:
-        return np.empty((n_atoms, 0)), lines
-    data = np.loadtxt(lines, usecols=layout.usecols, dtype=np.float64, ndmin=2,
-                      comments=None)
-    return data, lines
-
-
-def read_frame_arrays(block, n_atoms, layouts=None, species=False):
-    """Parse the bytes of one extended-XYZ frame.
-
-    Parameters
-    ----------
-    block : bytes
-        The frame: count line, comment line, ``n_atoms`` particle lines.
-    n_atoms : int
-    layouts : dict, optional
-        Cache of parsed ``Properties`` strings, reused across frames.
-    species : bool
-        Also return the ``species`` column (always when momenta come without masses,
-        which then follow from the species as in ASE).
-
-    Returns
-    -------
-    lattice : (3, 3) ndarray or None
-    info : dict
-        The comment line's scalars and strings.
-    arrays : dict
-        Numeric columns by name, float64 (int64 for ``I`` columns), ``(N,)`` for one
-        component, plus ``"species"`` (a list of str) when asked for and present.
-    """
-    first = block.index(b"\n")
-    second = block.index(b"\n", first + 1)
-    lattice, spec, info = _parse_comment(block[first + 1:second].decode())
-    if layouts is None:
-        layouts = {}
-    layout = layouts.get(spec)
-    if layout is None:
-        layout = layouts[spec] = _Layout(spec)
-    data, lines = _parse_block(block[second + 1:], n_atoms, layout)
-    arrays = {}
-    for name, kind, cols, count in layout.fields:
-        value = data[:, cols]
-        if kind == "I":
-            value = value.astype(np.int64)
-        arrays[name] = value[:, 0].copy() if count == 1 else np.ascontiguousarray(value)
-    species = species or ("momenta" in arrays and "masses" not in arrays)
-    if species and layout.species_token is not None:
-        arrays["species"] = [ln.split()[layout.species_token] for ln in lines]
-    return lattice, info, arrays
+#: the parser of one frame's bytes (``extxyz.parse_frame``), under its old name
+read_frame_arrays = parse_frame
 
 
 def _ase_masses(species):
@@ -321,6 +208,9 @@ class ExtxyzReader(base.ReaderBase):
     ----------
     filename : str or path
         Extended-XYZ file; every frame must hold the same number of particles.
+    unwrap : bool
+        Positions unwrapped by the frames' periodic images (``image``), the default;
+        ``False`` gives the wrapped positions of the file.
     **kwargs
         ``dt`` and ``time_offset`` as for any MDAnalysis reader (``dt`` is only used
         when frames carry no ``time``).
@@ -356,14 +246,9 @@ class ExtxyzReader(base.ReaderBase):
         with open(filename, "rb") as f:
             return int(f.readline().split()[0])
 
-    def _read_block(self, frame):
-        start, end = self._offsets[frame], self._offsets[frame + 1]
-        self._file.seek(start)
-        return self._file.read(end - start)
-
     def _read_frame(self, frame):
-        lattice, info, arrays = read_frame_arrays(self._read_block(frame), self.n_atoms,
-                                                  self._layouts)
+        lattice, info, arrays = parse_frame(read_block(self._file, self._offsets, frame),
+                                            self.n_atoms, self._layouts)
         self._keys = _fill_timestep(self.ts, frame, lattice, info, arrays, self._keys,
                                     self.unwrap)
         return self.ts
@@ -389,7 +274,7 @@ class ExtxyzReader(base.ReaderBase):
         for k in (0, 1):
             self._file.seek(self._offsets[k])
             self._file.readline()
-            _, _, info = _parse_comment(self._file.readline().decode())
+            _, _, info = parse_comment(self._file.readline().decode())
             if "time" not in info:
                 raise AttributeError("frames carry no time")
             times.append(float(info["time"]))
@@ -430,7 +315,7 @@ class ExtxyzParser(TopologyReaderBase):
             block = [b"%d\n" % n_atoms, f.readline()]
             for _ in range(n_atoms):
                 block.append(f.readline())
-        _, _, arrays = read_frame_arrays(b"".join(block), n_atoms, species=True)
+        _, _, arrays = parse_frame(b"".join(block), n_atoms, species=True)
         names = arrays.get("species", ["X"] * n_atoms)
         masses = arrays.get("masses")
         if masses is None:
@@ -476,7 +361,8 @@ class AtomsReader(base.ReaderBase):
     """MDAnalysis reader over a list of ASE ``Atoms`` held in memory.
 
     Each frame's ``Timestep`` carries what ``ExtxyzReader`` gives for the same frame
-    written to a file: positions, velocities (``momenta / masses``), dimensions,
+    written to a file: positions (unwrapped by ``atoms.arrays["image"]`` unless
+    ``unwrap=False``), velocities (``momenta / masses``), dimensions,
     ``time`` and ``ts.data`` with every array of ``atoms.arrays`` (``axis``,
     ``angular_velocity``, ...), ``momenta``, ``masses``, ``lattice`` and the scalars of
     ``atoms.info``. Build a ``Universe`` with ``universe_from_atoms``.
@@ -522,13 +408,15 @@ class AtomsReader(base.ReaderBase):
         """Nothing to close: the frames are in memory."""
 
 
-def universe_from_atoms(frames):
+def universe_from_atoms(frames, unwrap=True):
     """An MDAnalysis ``Universe`` over ASE ``Atoms`` frames, without writing a file.
 
     Parameters
     ----------
     frames : ase.Atoms or sequence of ase.Atoms
         Frames with the same number of particles (a scene and its later states).
+    unwrap : bool
+        Positions unwrapped by the periodic images the frames carry (``image``).
 
     Returns
     -------
@@ -541,7 +429,7 @@ def universe_from_atoms(frames):
     frames = frames if isinstance(frames, AtomsFrames) else AtomsFrames(frames)
     first = frames.frames[0]
     top = _topology(first.get_chemical_symbols(), first.get_masses())
-    return mda.Universe(top, frames, format=AtomsReader)
+    return mda.Universe(top, frames, format=AtomsReader, unwrap=unwrap)
 
 
 # ---------------------------------------------------------------------------------------
@@ -566,3 +454,8 @@ def needle_axes(atomgroup):
 def angular_velocities(atomgroup):
     """Angular velocities of the needles of ``atomgroup`` in the current frame."""
     return _frame_array(atomgroup, "angular_velocity")
+
+
+__all__ = ["FORMAT", "ExtxyzReader", "ExtxyzParser", "AtomsFrames", "AtomsReader",
+           "universe_from_atoms", "needle_axes", "angular_velocities", "index_frames",
+           "parse_properties", "read_frame_arrays"]
