@@ -39,8 +39,9 @@ Per frame:
   (``pos + image @ lattice``, the ``image`` column ``EventDrivenDynamics`` writes), so
   that MDAnalysis's ``EinsteinMSD`` and other analyses of the motion are right as they
   are, with no ``NoJump`` transformation; ``Universe(filename, unwrap=False)`` gives
-  the wrapped positions (as do files without images, such as those of version 0.1); ``ts.velocities`` from ``momenta / masses`` (or a
-  ``velo`` column); MDAnalysis keeps both in single precision (``float32``);
+  the wrapped positions (as do files without images, such as those of version 0.1);
+  ``ts.velocities`` from ``momenta / masses`` (or a ``velo`` column); MDAnalysis keeps
+  both in single precision (``float32``);
 - ``ts.dimensions`` from ``Lattice`` (``None`` without one), ``ts.data["lattice"]`` the
   cell vectors as rows in double precision;
 - ``ts.time`` from the comment line's ``time`` (else ``frame * dt``);
@@ -201,7 +202,34 @@ def _fill_timestep(ts, frame, lattice, info, arrays, old_keys, unwrap=True):
 # MDAnalysis extension points
 
 
-class ExtxyzReader(base.ReaderBase):
+class _FramesReader(base.ReaderBase):
+    """What both readers share: frames by number, each filled into the one ``Timestep``
+    by ``_fill_timestep`` from ``_frame_content(frame)`` (lattice, info, arrays)."""
+
+    units = {"time": None, "length": None, "velocity": None}
+    _Timestep = Timestep
+
+    def _read_frame(self, frame):
+        lattice, info, arrays = self._frame_content(frame)
+        self._keys = _fill_timestep(self.ts, frame, lattice, info, arrays, self._keys,
+                                    self.unwrap)
+        return self.ts
+
+    def _read_next_timestep(self, ts=None):
+        frame = self.ts.frame + 1
+        if frame >= self.n_frames:
+            raise EOFError("end of trajectory")
+        self._read_frame(frame)
+        if ts is not None and ts is not self.ts:
+            ts.__setstate__(self.ts.__getstate__())  # the caller's own Timestep
+            return ts
+        return self.ts
+
+    def _reopen(self):
+        self.ts.frame = -1
+
+
+class ExtxyzReader(_FramesReader):
     """MDAnalysis reader for extended-XYZ trajectories (format ``"EXTXYZ"``).
 
     Parameters
@@ -223,8 +251,6 @@ class ExtxyzReader(base.ReaderBase):
     """
 
     format = FORMAT
-    units = {"time": None, "length": None, "velocity": None}
-    _Timestep = Timestep
 
     @store_init_arguments
     def __init__(self, filename, unwrap=True, **kwargs):
@@ -246,25 +272,9 @@ class ExtxyzReader(base.ReaderBase):
         with open(filename, "rb") as f:
             return int(f.readline().split()[0])
 
-    def _read_frame(self, frame):
-        lattice, info, arrays = parse_frame(read_block(self._file, self._offsets, frame),
-                                            self.n_atoms, self._layouts)
-        self._keys = _fill_timestep(self.ts, frame, lattice, info, arrays, self._keys,
-                                    self.unwrap)
-        return self.ts
-
-    def _read_next_timestep(self, ts=None):
-        frame = self.ts.frame + 1
-        if frame >= self.n_frames:
-            raise EOFError("end of trajectory")
-        self._read_frame(frame)
-        if ts is not None and ts is not self.ts:
-            ts.__setstate__(self.ts.__getstate__())  # the caller's own Timestep
-            return ts
-        return self.ts
-
-    def _reopen(self):
-        self.ts.frame = -1
+    def _frame_content(self, frame):
+        return parse_frame(read_block(self._file, self._offsets, frame), self.n_atoms,
+                           self._layouts)
 
     def _get_dt(self):
         """Time between the first two frames (frames need not be equally spaced)."""
@@ -357,7 +367,7 @@ def _arrays_of_atoms(atoms):
     return lattice, dict(atoms.info), arrays
 
 
-class AtomsReader(base.ReaderBase):
+class AtomsReader(_FramesReader):
     """MDAnalysis reader over a list of ASE ``Atoms`` held in memory.
 
     Each frame's ``Timestep`` carries what ``ExtxyzReader`` gives for the same frame
@@ -367,9 +377,6 @@ class AtomsReader(base.ReaderBase):
     ``angular_velocity``, ...), ``momenta``, ``masses``, ``lattice`` and the scalars of
     ``atoms.info``. Build a ``Universe`` with ``universe_from_atoms``.
     """
-
-    units = {"time": None, "length": None, "velocity": None}
-    _Timestep = Timestep
 
     @store_init_arguments
     def __init__(self, filename, unwrap=True, **kwargs):
@@ -384,20 +391,8 @@ class AtomsReader(base.ReaderBase):
                                  **self._ts_kwargs)
         self._read_frame(0)
 
-    def _read_frame(self, frame):
-        lattice, info, arrays = _arrays_of_atoms(self._frames[frame])
-        self._keys = _fill_timestep(self.ts, frame, lattice, info, arrays, self._keys,
-                                    self.unwrap)
-        return self.ts
-
-    def _read_next_timestep(self, ts=None):
-        frame = self.ts.frame + 1
-        if frame >= self.n_frames:
-            raise EOFError("end of frames")
-        return self._read_frame(frame)
-
-    def _reopen(self):
-        self.ts.frame = -1
+    def _frame_content(self, frame):
+        return _arrays_of_atoms(self._frames[frame])
 
     def _get_dt(self):
         if self.n_frames < 2 or not all("time" in self._frames[k].info for k in (0, 1)):
