@@ -605,12 +605,17 @@ class EventDrivenDynamics(MolecularDynamics):
         """Advance ``steps * timestep``, sampling every ``timestep``."""
         return self._drain(self.irun(steps))
 
-    def irun_until(self, time=None, *, collisions=None, collisions_per_particle=None):
-        """Advance to a time or a total collision count (whichever comes first), as one
-        sample, as a generator."""
+    def _collision_target(self, collisions, collisions_per_particle):
+        """The total collision count to stop at (the smaller of the two), or None."""
         if collisions_per_particle is not None:
             target = math.ceil(collisions_per_particle * len(self.atoms) / 2.0)
             collisions = target if collisions is None else min(collisions, target)
+        return collisions
+
+    def irun_until(self, time=None, *, collisions=None, collisions_per_particle=None):
+        """Advance to a time or a total collision count (whichever comes first), as one
+        sample, as a generator."""
+        collisions = self._collision_target(collisions, collisions_per_particle)
         if time is None and collisions is None:
             raise ValueError("give a time, collisions or collisions_per_particle")
         t = math.inf if time is None else float(time)
@@ -621,18 +626,22 @@ class EventDrivenDynamics(MolecularDynamics):
         return self._drain(self.irun_until(time, collisions=collisions,
                                            collisions_per_particle=collisions_per_particle))
 
-    def irun_log(self, time, *, samples_per_decade=10, energy_ratio=None):
+    def irun_log(self, time=None, *, samples_per_decade=10, energy_ratio=None,
+                 collisions=None, collisions_per_particle=None):
         """Sample at logarithmically spaced times, as a generator.
 
         Samples are at ``t_start + timestep * 10**(j / samples_per_decade)``,
-        ``j = 0, 1, ...``, up to ``time`` (absolute) or until the kinetic energy falls
+        ``j = 0, 1, ...``, up to ``time`` (absolute), until the kinetic energy falls
         below ``energy_ratio`` times ``initial_energy`` (the energy when the run began;
-        kept in resumed runs), whichever comes first.
+        kept in resumed runs), or up to a total of ``collisions`` (or
+        ``collisions_per_particle``; the last sample is at that collision exactly),
+        whichever comes first.
         """
         if not samples_per_decade > 0:
             raise ValueError("samples_per_decade must be positive")
-        if time is None and energy_ratio is None:
-            raise ValueError("give a time or an energy_ratio to stop at")
+        collisions = self._collision_target(collisions, collisions_per_particle)
+        if time is None and energy_ratio is None and collisions is None:
+            raise ValueError("give a time, an energy_ratio or a collision count to stop at")
         t_end = math.inf if time is None else float(time)
         t_start = self.get_time()
         if t_end <= t_start:
@@ -645,19 +654,23 @@ class EventDrivenDynamics(MolecularDynamics):
             count = sys.maxsize
 
         def target(j):
-            return min(t_start + self.dt * 10.0 ** (j / samples_per_decade), t_end), None
+            t = min(t_start + self.dt * 10.0 ** (j / samples_per_decade), t_end)
+            return t, collisions
 
         def done():
             return (self.get_time() >= t_end or (
+                collisions is not None and self.engine.collisions >= collisions) or (
                 energy_ratio is not None and
                 self._energy_of_engine() < energy_ratio * self.initial_energy))
 
         return self._irun(count, target, done)
 
-    def run_log(self, time=None, *, samples_per_decade=10, energy_ratio=None):
+    def run_log(self, time=None, *, samples_per_decade=10, energy_ratio=None,
+                collisions=None, collisions_per_particle=None):
         """Sample at logarithmically spaced times (see ``irun_log``)."""
         return self._drain(self.irun_log(time, samples_per_decade=samples_per_decade,
-                                         energy_ratio=energy_ratio))
+                                         energy_ratio=energy_ratio, collisions=collisions,
+                                         collisions_per_particle=collisions_per_particle))
 
     # ------------------------------------------------------------------ the sample loop
 

@@ -320,41 +320,29 @@ def run_point(point, folder=None, *, progress=False):
                            rot_temperature=point.rot_temperature, seed=point.seed)
         dyn = EventDrivenDynamics(atoms, point.timestep, restitution=point.restitution,
                                   collision_time=point.collision_time, progress=progress)
-        writer = ExtxyzWriter(tmp_path) if tmp_path is not None else None
         n = len(atoms)
         e0 = dyn.initial_energy
         cooling = {"time": [], "collisions_per_particle": [], "T_tr": [], "T_rot": []}
-        written = -1
 
-        def sample(index):
-            nonlocal written
+        def sample():
             t_tr, t_rot = temperatures(atoms)
             cooling["time"].append(dyn.get_time())
             cooling["collisions_per_particle"].append(dyn.collisions_per_particle)
             cooling["T_tr"].append(t_tr)
             cooling["T_rot"].append(t_rot)
-            if writer is not None and index % point.frame_interval == 0:
-                writer.write(atoms)
-                written = index
-            return (1.5 * t_tr + t_rot) * n
 
-        sample(0)
-        t_start = dyn.get_time()
-        t_end = math.inf if point.time is None else point.time
-        target_collisions = (math.inf if point.collisions_per_particle is None else
-                             math.ceil(point.collisions_per_particle * n / 2.0))
-        j = 0
-        while True:
-            t = min(t_start + point.timestep * 10.0 ** (j / point.samples_per_decade), t_end)
-            j += 1
-            dyn.run_until(t, collisions_per_particle=point.collisions_per_particle)
-            energy = sample(j)
-            if (dyn.get_time() >= t_end or dyn.collisions >= target_collisions or (
-                    point.energy_ratio is not None and energy < point.energy_ratio * e0)):
-                break
+        # the dynamics' own log-spaced sampling: every sample to the cooling record, every
+        # frame_interval-th (the first included) to the trajectory
+        dyn.attach(sample)
+        if tmp_path is not None:
+            writer = ExtxyzWriter(tmp_path)
+            dyn.attach(writer.write, point.frame_interval, atoms)
+        dyn.run_log(point.time, samples_per_decade=point.samples_per_decade,
+                    energy_ratio=point.energy_ratio,
+                    collisions_per_particle=point.collisions_per_particle)
         frames = 0
         if writer is not None:
-            if written != j:
+            if dyn.nsteps % point.frame_interval:
                 writer.write(atoms)  # the final state, to continue from
             frames = writer.frames
             _close_synced(writer)

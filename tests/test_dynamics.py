@@ -87,6 +87,19 @@ def test_run_log_samples_logarithmically_and_stops_on_energy():
     assert dyn.initial_energy == pytest.approx(e0)
 
 
+def test_run_log_stops_exactly_at_a_collision_count():
+    atoms = needle_gas(200, 0.5, seed=6)
+    dyn = EventDrivenDynamics(atoms, 0.01, restitution=0.8, progress=False)
+    times = []
+    dyn.attach(lambda: times.append(dyn.get_time()))
+    dyn.run_log(samples_per_decade=5, collisions_per_particle=3.0)
+    assert dyn.collisions == math.ceil(3.0 * 200 / 2)
+    # log-spaced until the last sample, which is the collision that reached the count
+    assert times[1:-1] == pytest.approx([0.01 * 10 ** (j / 5) for j in range(len(times) - 2)],
+                                        rel=1e-12)
+    assert times[-2] < times[-1] < 0.01 * 10 ** ((len(times) - 2) / 5)
+
+
 @pytest.mark.parametrize("make", [lambda: needle_gas(150, 0.5, seed=8),
                                   lambda: sphere_gas(150, 0.2, seed=8)])
 def test_trajectory_round_trips_every_frame_exactly(tmp_path, make):
