@@ -235,3 +235,20 @@ def test_unwrapped_positions_in_memory_and_old_files_stay_wrapped(tmp_path):
     old.write_text(io.format_frame(frames[-1]))
     np.testing.assert_allclose(mda.Universe(str(old)).atoms.positions, frames[-1].positions,
                                rtol=1e-6)
+
+
+def test_a_resumed_run_carries_the_images_on(tmp_path):
+    path = tmp_path / "run.extxyz"
+    whole = needle_gas(60, 0.2, seed=13, temperature=4.0)
+    EventDrivenDynamics(whole, 1.0, restitution=0.9, progress=False).run(4)
+    first = needle_gas(60, 0.2, seed=13, temperature=4.0)
+    with EventDrivenDynamics(first, 1.0, restitution=0.9, trajectory=path,
+                             progress=False) as dyn:
+        dyn.run(2)
+    frame = io.last_frame(path)
+    assert np.any(frame.arrays["image"] != 0)
+    with EventDrivenDynamics(frame, 1.0, restitution=0.9, trajectory=path,
+                             append_trajectory=True, progress=False) as dyn:
+        dyn.run(2)
+    assert np.array_equal(frame.arrays["image"], whole.arrays["image"])
+    np.testing.assert_allclose(frame.positions, whole.positions, atol=1e-8)
