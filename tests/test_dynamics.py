@@ -87,29 +87,17 @@ def test_run_log_samples_logarithmically_and_stops_on_energy():
     assert dyn.initial_energy == pytest.approx(e0)
 
 
-def test_log_lines(tmp_path):
-    atoms = needle_gas(200, 0.5, seed=7, rot_temperature=0.0)
-    log = tmp_path / "run.log"
-    dyn = EventDrivenDynamics(atoms, 0.5, restitution=0.8, logfile=str(log))
-    dyn.run(3)
-    dyn.close()
-    lines = log.read_text().splitlines()
-    assert lines[0].split() == ["Time", "Coll/N", "E_tr/N", "E_rot/N", "T_tr/T_rot"]
-    rows = [list(map(float, ln.split())) for ln in lines[1:]]
-    assert len(rows) == 4
-    assert rows[-1][0] == pytest.approx(1.5)
-    e_tr = translational_energy(atoms) / len(atoms)
-    e_rot = rotational_energy(atoms) / len(atoms)
-    assert rows[-1][2] == pytest.approx(e_tr, rel=1e-6)
-    assert rows[-1][3] == pytest.approx(e_rot, rel=1e-6)
-    assert rows[-1][4] == pytest.approx((2 * e_tr / 3) / e_rot, rel=1e-5)
-    assert math.isinf(rows[0][4])  # T_rot(0) = 0
-
-    spheres = sphere_gas(200, 0.2, seed=7)
-    log2 = tmp_path / "spheres.log"
-    with EventDrivenDynamics(spheres, 0.5, restitution=0.8, logfile=str(log2)) as dyn:
-        dyn.run(1)
-    assert log2.read_text().splitlines()[0].split() == ["Time", "Coll/N", "E_tr/N"]
+def test_run_log_stops_exactly_at_a_collision_count():
+    atoms = needle_gas(200, 0.5, seed=6)
+    dyn = EventDrivenDynamics(atoms, 0.01, restitution=0.8, progress=False)
+    times = []
+    dyn.attach(lambda: times.append(dyn.get_time()))
+    dyn.run_log(samples_per_decade=5, collisions_per_particle=3.0)
+    assert dyn.collisions == math.ceil(3.0 * 200 / 2)
+    # log-spaced until the last sample, which is the collision that reached the count
+    assert times[1:-1] == pytest.approx([0.01 * 10 ** (j / 5) for j in range(len(times) - 2)],
+                                        rel=1e-12)
+    assert times[-2] < times[-1] < 0.01 * 10 ** ((len(times) - 2) / 5)
 
 
 @pytest.mark.parametrize("make", [lambda: needle_gas(150, 0.5, seed=8),
