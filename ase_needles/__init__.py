@@ -2,15 +2,57 @@
 
 Public API: the scene builders ``needle_gas`` and ``sphere_gas``, the ASE dynamics class
 ``EventDrivenDynamics``, trajectory I/O (``ase_needles.io``), the MDAnalysis reader of
-the trajectories (``ase_needles.mda``, registered on import), observables and the
-hydrodynamic analysis (``ase_needles.analysis``), their figures (``ase_needles.plots``)
-and the kinetic theory (``ase_needles.theory``).
+the trajectories (``ase_needles.mda``), observables and the hydrodynamic analysis
+(``ase_needles.analysis``), their figures (``ase_needles.plots``) and the kinetic theory
+(``ase_needles.theory``).
+
+Importing the package loads none of them: each name is imported when it is first used
+(``ase_needles.theory``, ``from ase_needles import needle_gas``), so that numba, SciPy and
+MDAnalysis cost nothing to a script that does not need them. The MDAnalysis reader is
+registered when MDAnalysis itself is imported (``_hooks.after_import``), before or
+after this package, so ``MDAnalysis.Universe("run.extxyz")`` works either way. Where
+everything lives: ``docs/index.md``.
 """
 
-from . import analysis, io, mda, plots, theory
-from .dynamics import EventDrivenDynamics, mean_free_time
-from .scene import needle_gas, scene_kind, sphere_gas
+import importlib
+
+from . import _cache, _hooks
 
 __version__ = "0.1.0"
-__all__ = ["EventDrivenDynamics", "needle_gas", "sphere_gas", "scene_kind", "mean_free_time",
-           "analysis", "io", "mda", "plots", "theory", "__version__"]
+
+#: public name -> (module, attribute or None for the module itself)
+_LAZY = {
+    "EventDrivenDynamics": (".dynamics", "EventDrivenDynamics"),
+    "mean_free_time": (".dynamics", "mean_free_time"),
+    "needle_gas": (".scene", "needle_gas"),
+    "sphere_gas": (".scene", "sphere_gas"),
+    "scene_kind": (".scene", "scene_kind"),
+    "analysis": (".analysis", None),
+    "io": (".io", None),
+    "mda": (".mda", None),
+    "plots": (".plots", None),
+    "theory": (".theory", None),
+}
+
+__all__ = [*_LAZY, "__version__"]
+
+
+def __getattr__(name):
+    try:
+        module, attribute = _LAZY[name]
+    except KeyError:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+    value = importlib.import_module(module, __name__)
+    if attribute is not None:
+        value = getattr(value, attribute)
+    # later look-ups find it in the module's namespace without coming back here
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
+
+
+_cache.configure()
+_hooks.after_import("MDAnalysis", _hooks.register_mda_reader)

@@ -1,0 +1,112 @@
+"""numba's on-disk cache, keyed on every source file compiled code can depend on.
+
+numba (``cache=True``) stamps each cached function with its own source file only. The
+event loop is compiled from kernels spread over ``engine/``, ``models/``, ``laws.py``,
+``vec.py`` and ``trig.py``, and inlined into ``engine/loop.py``'s functions: after an
+edit of, say, ``vec.dot`` in an editable install, numba would load the old loop from
+``engine/__pycache__`` and run the old ``dot`` without a word.
+
+So the package installs its own cache locator, asked before numba's: for a function
+defined in this package it keeps numba's usual place (the source's ``__pycache__``) but
+stamps the cache with one SHA-256 over the paths and contents of all the ``COMPILED``
+sources. Editing any of them makes every cached function of the package stale, and numba
+recompiles it on first use (about 1.5 min for the event loop). Functions outside the
+package are left to numba's own locators. Where ``__pycache__`` is not writable (an
+installation in a read-only ``site-packages``, whose sources do not change) the
+locator steps aside and numba's user-wide cache is used as before.
+
+The locator is installed when numba is imported (``_hooks.after_import``), so
+``import ase_needles`` does not import numba itself.
+"""
+
+import functools
+import hashlib
+import os
+
+from ._hooks import after_import
+
+PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))
+#: the sources compiled code is built from: folders and files of the package. Nothing
+#: under them imports the package's other modules (``tests/test_cache.py`` checks), so
+#: compiled code cannot depend on those.
+COMPILED = ("engine", "models", "laws.py", "trig.py", "vec.py")
+
+
+def compiled_sources():
+    """Paths of the ``COMPILED`` sources, sorted."""
+    paths = []
+    for entry in COMPILED:
+        path = os.path.join(PACKAGE_DIR, entry)
+        if os.path.isdir(path):
+            paths += [os.path.join(path, f) for f in os.listdir(path) if f.endswith(".py")]
+        else:
+            paths.append(path)
+    return sorted(paths)
+
+
+@functools.lru_cache(maxsize=1)
+def source_stamp():
+    """SHA-256 (hex) of the relative paths and contents of the ``COMPILED`` sources.
+
+    Computed once per process: a source edited while a process runs is not compiled by
+    that process anyway (its modules are already imported).
+    """
+    digest = hashlib.sha256()
+    for path in compiled_sources():
+        digest.update(os.path.relpath(path, PACKAGE_DIR).encode())
+        with open(path, "rb") as f:
+            digest.update(f.read())
+    return digest.hexdigest()
+
+
+def _in_package(py_file):
+    try:
+        return os.path.commonpath([os.path.abspath(py_file), PACKAGE_DIR]) == PACKAGE_DIR
+    except ValueError:  # another drive
+        return False
+
+
+def _install_locator():
+    from numba.core import caching
+
+    # numba 0.68 made the class public; older versions (down to our 0.59) call it
+    # _CacheImpl. Its list of locators is asked in order, the first taker wins.
+    impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl
+    if any(getattr(c, "_ase_needles", False) for c in impl._locator_classes):
+        return
+
+    class PackageSourcesLocator(caching._CacheLocator):
+        """numba's in-tree cache place, stamped with ``source_stamp()``."""
+
+        _ase_needles = True
+
+        def __init__(self, py_func, py_file):
+            self._lineno = py_func.__code__.co_firstlineno
+            self._cache_path = os.path.join(os.path.dirname(py_file), "__pycache__")
+
+        def get_cache_path(self):
+            return self._cache_path
+
+        def get_source_stamp(self):
+            return source_stamp()
+
+        def get_disambiguator(self):
+            return str(self._lineno)
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            if not _in_package(py_file):
+                return None
+            self = cls(py_func, py_file)
+            try:
+                self.ensure_cache_path()
+            except OSError:
+                return None
+            return self
+
+    impl._locator_classes.insert(0, PackageSourcesLocator)
+
+
+def configure():
+    """Install the locator now if numba is imported, else as soon as it is."""
+    after_import("numba", _install_locator)
