@@ -8,8 +8,7 @@ edit of, say, ``vec.dot`` in an editable install, numba would load the old loop 
 
 So the package installs its own cache locator, asked before numba's: for a function
 defined in this package it keeps numba's usual place (the source's ``__pycache__``) but
-stamps the cache with one SHA-256 over the paths and contents of all the ``COMPILED``
-sources. Editing any of them makes every cached function of the package stale, and numba
+stamps the cache with the paths, sizes and checksums of all the ``COMPILED`` sources. Editing any of them makes every cached function of the package stale, and numba
 recompiles it on first use (about 1.5 min for the event loop). Functions outside the
 package are left to numba's own locators. Where ``__pycache__`` is not writable (an
 installation in a read-only ``site-packages``, whose sources do not change) the
@@ -20,8 +19,8 @@ The locator is installed when numba is imported (``_hooks.after_import``), so
 """
 
 import functools
-import hashlib
 import os
+import zlib
 
 from ._hooks import after_import
 
@@ -46,17 +45,22 @@ def compiled_sources():
 
 @functools.lru_cache(maxsize=1)
 def source_stamp():
-    """SHA-256 (hex) of the relative paths and contents of the ``COMPILED`` sources.
+    """``(relative path, size, CRC-32)`` of every ``COMPILED`` source, as a tuple.
 
-    Computed once per process: a source edited while a process runs is not compiled by
-    that process anyway (its modules are already imported).
+    A checksum, not a cryptographic hash: it guards against edits, not against
+    tampering, and ``hashlib`` would cost ``import ase_needles`` more than everything
+    else (it loads OpenSSL). Computed once per process, at ``import ase_needles``
+    (``configure``): before Python reads any of those sources. A file edited after that
+    can only make the process store code newer than its stamp, which the next process
+    (stamped with the edit) does not load; the reverse, old code under a new stamp,
+    would be loaded as current.
     """
-    digest = hashlib.sha256()
+    stamp = []
     for path in compiled_sources():
-        digest.update(os.path.relpath(path, PACKAGE_DIR).encode())
         with open(path, "rb") as f:
-            digest.update(f.read())
-    return digest.hexdigest()
+            data = f.read()
+        stamp.append((os.path.relpath(path, PACKAGE_DIR), len(data), zlib.crc32(data)))
+    return tuple(stamp)
 
 
 def _in_package(py_file):
@@ -108,5 +112,7 @@ def _install_locator():
 
 
 def configure():
-    """Install the locator now if numba is imported, else as soon as it is."""
+    """Stamp the sources, and install the locator now if numba is imported, else as soon
+    as it is."""
+    source_stamp()
     after_import("numba", _install_locator)

@@ -17,12 +17,14 @@ before control returns to the importer. The finder answers for that one name onl
 removes itself once it has.
 """
 
-import importlib.abc
-import importlib.util
+import importlib
 import sys
 
+# duck-typed finder and loader (``importlib.abc`` would import ``importlib.resources``,
+# which costs more than all the rest of ``import ase_needles``)
 
-class _ThenCall(importlib.abc.Loader):
+
+class _ThenCall:
     """Wraps a package's own loader: runs it, then the callback."""
 
     def __init__(self, loader, callback):
@@ -41,7 +43,7 @@ class _ThenCall(importlib.abc.Loader):
         return getattr(self._loader, name)
 
 
-class _AfterImport(importlib.abc.MetaPathFinder):
+class _AfterImport:
     def __init__(self, name, callback):
         self.name = name
         self.callback = callback
@@ -50,9 +52,15 @@ class _AfterImport(importlib.abc.MetaPathFinder):
         if name != self.name:
             return None
         sys.meta_path.remove(self)
-        spec = importlib.util.find_spec(name)
-        if spec is None or spec.loader is None:
+        for finder in sys.meta_path:  # what the import would have found without us
+            find = getattr(finder, "find_spec", None)
+            spec = find(name, path, target) if find is not None else None
+            if spec is not None:
+                break
+        else:
             return None
+        if spec.loader is None:
+            return spec
         spec.loader = _ThenCall(spec.loader, self.callback)
         return spec
 
