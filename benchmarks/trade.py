@@ -13,7 +13,7 @@ For every setting of a knob (one knob varied at a time, the others at their defa
   ``theory.collision_frequency`` (thin needles have no excluded volume, so it holds at every
   density): the relative deviation, and its statistical error from the count;
 - **missed and spurious collisions** against the independent checker of the test suite
-  (``tests/eventlog.py``, plain NumPy, none of the package's kernels): a smaller gas
+  (``ase_needles/testing/eventlog.py``, plain NumPy, none of the package's kernels): a smaller gas
   (``N = 400``) is recorded collision by collision, elastic and at ``e = 0.8``, every pair
   is checked over every free flight for rods passing through each other (missed), and
   every collision for lines that do not meet inside both rods (spurious);
@@ -31,24 +31,19 @@ Run:  python benchmarks/trade.py [--quick] [--no-write]
 import argparse
 import math
 import os
-import sys
 import time
 
 import numpy as np
+from machine import cpu_model
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.join(HERE, "..", "tests"))
-
-import eventlog as el  # noqa: E402  (the test suite's independent checker)
-from machine import cpu_model  # noqa: E402
-
-from ase_needles import EventDrivenDynamics, needle_gas, theory  # noqa: E402
-from ase_needles import dynamics as dyn_module  # noqa: E402
-from ase_needles.analysis import temperatures  # noqa: E402
-from ase_needles.models import needle_kernels as nk  # noqa: E402
+from ase_needles import EventDrivenDynamics, needle_gas, theory
+from ase_needles import dynamics as dyn_module
+from ase_needles.analysis import temperatures
+from ase_needles.models import needle_kernels as nk
+from ase_needles.testing import eventlog as el  # the test suite's independent checker
 
 DENSITY = 0.72
-DOCS = os.path.join(HERE, "..", "docs")
+DOCS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs")
 BEGIN, END = "<!-- trade:begin -->", "<!-- trade:end -->"
 
 #: knob -> (settings, default); one varied at a time

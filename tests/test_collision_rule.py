@@ -12,12 +12,19 @@ still fails on any error in a formula.
 
 import numpy as np
 import pytest
-from rough_reference import angular_momentum, energy
-from twobody import apply_rule, needle_pair, random_perpendicular, random_unit, sphere_pair, tup
 
 import ase_needles
 from ase_needles.models import needle_kernels as nk
 from ase_needles.models import sphere_kernels as sk
+from ase_needles.testing.rough_reference import angular_momentum, energy
+from ase_needles.testing.twobody import (
+    apply_rule,
+    needle_pair,
+    random_perpendicular,
+    random_unit,
+    sphere_pair,
+    tup,
+)
 
 RTOL = 1e-12
 

@@ -10,11 +10,11 @@ import math
 
 import numpy as np
 import pytest
-from twobody import closest_params, needle_pair, rodrigues, sphere_pair, tup
 
 import ase_needles
 from ase_needles.models import needle_kernels as nk
 from ase_needles.models import sphere_kernels as sk
+from ase_needles.testing.twobody import closest_params, needle_pair, rodrigues, sphere_pair, tup
 
 RTOL = 1e-12
 GRAZE = 1e-9  # the package's default smallest search step (relative)

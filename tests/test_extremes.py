@@ -11,14 +11,14 @@ the collapse guard's ``RuntimeError`` instead of hanging.
 import math
 import warnings
 
-import eventlog as el
 import numpy as np
 import pytest
-from twobody import needle_pair
 
 from ase_needles import EventDrivenDynamics, needle_gas, theory
 from ase_needles import engine as eng
 from ase_needles.dynamics import HORIZON_MEAN_FREE_TIMES, mean_free_time
+from ase_needles.testing import eventlog as el
+from ase_needles.testing.twobody import needle_pair
 
 X, Y, Z = (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)
 
@@ -439,7 +439,8 @@ def _collapse_budget(monkeypatch):
 
 
 @pytest.mark.parametrize("collision_time", [0.0, "adaptive", None])
-def test_totally_inelastic_needles_collapse_with_a_clear_error(monkeypatch, collision_time):
+def test_totally_inelastic_needles_collapse_with_a_clear_error(monkeypatch, collision_time,
+                                                               smallest_box_needles):
     """e = 0: after a collision the contact points have no normal relative velocity, and
     in about half of all contacts the rotation presses the rods on into each other
     (measured: 1001 of 2000 random contacts); such a contact persists, which hard-core
@@ -450,8 +451,8 @@ def test_totally_inelastic_needles_collapse_with_a_clear_error(monkeypatch, coll
     side a pair came from, such pairs passed through each other: the record up to the
     stall is checked for that."""
     _collapse_budget(monkeypatch)
-    atoms = needle_gas(60, 60 / 27, seed=3)
-    log = el.record(dynamics(needle_gas(60, 60 / 27, seed=3), 0.0, collision_time).engine,
+    atoms = smallest_box_needles()
+    log = el.record(dynamics(smallest_box_needles(), 0.0, collision_time).engine,
                     2000, stop_on_stall=True)
     assert log.stalled
     res = el.pass_throughs(log)
@@ -472,7 +473,8 @@ def test_totally_inelastic_needles_collapse_with_a_clear_error(monkeypatch, coll
 
 
 @pytest.mark.parametrize("collision_time,duration", [(0.0, 20.0), ("adaptive", 0.3)])
-def test_nearly_totally_inelastic_needles(monkeypatch, collision_time, duration):
+def test_nearly_totally_inelastic_needles(monkeypatch, collision_time, duration,
+                                          smallest_box_needles):
     """e = 0.01. Without the TC model, a pair that rotation presses together chatters,
     the gaps shrinking a hundredfold per bounce, until its normal velocity is round-off
     and it is a persisting contact as at e = 0: depending on the (chaotic) trajectory a
@@ -483,13 +485,13 @@ def test_nearly_totally_inelastic_needles(monkeypatch, collision_time, duration)
     0.3 only). Either way: no hang, no NaN, no pass-through (checked on up to 3000
     recorded collisions), and a collision rate the guard allows."""
     _collapse_budget(monkeypatch)
-    dyn = dynamics(needle_gas(60, 60 / 27, seed=3), 0.01, collision_time)
+    dyn = dynamics(smallest_box_needles(), 0.01, collision_time)
     log = el.record(dyn.engine, 3000, stop_on_stall=True)
     res = el.pass_throughs(log)
     assert res["crossed"] == [] and res["unbounced"] == []
     assert len(log.times) >= 200
 
-    atoms = needle_gas(60, 60 / 27, seed=3)
+    atoms = smallest_box_needles()
     dyn = EventDrivenDynamics(atoms, 0.1, restitution=0.01, collision_time=collision_time,
                               progress=False)
     try:

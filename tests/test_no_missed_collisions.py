@@ -17,10 +17,10 @@ a pass-through detector on finely sampled dense runs.
 
 import numpy as np
 import pytest
-from reference import BruteForce
-from twobody import needle_pair
 
 import ase_needles
+from ase_needles.testing.reference import BruteForce
+from ase_needles.testing.twobody import needle_pair
 
 N_NEEDLES = 12
 BOX = 3.0  # 3 L: n L^3 = 12/27

@@ -23,13 +23,13 @@ CI sees the same cases every run.
 
 import math
 
-import eventlog as el
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from twobody import apply_rule, tup
 
 from ase_needles.models import needle_kernels as nk
+from ase_needles.testing import eventlog as el
+from ase_needles.testing.twobody import apply_rule, tup
 
 SETTINGS = dict(deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow])

@@ -1,18 +1,16 @@
 """Rough collisions (tangential restitution ``beta``): the kernels against an independent
 solve, conservation laws, the smooth limit, the extremes and the input checks.
 
-``tests/rough_reference.py`` solves ``M J = V' - V`` with the full 3x3 matrix assembled
-from the impulse's effect on the contact points, by another route than the kernels'
-eigen-decomposition (needles: a 2x2 solve in the plane of the axes; spheres: the tangent
-plane as one eigenspace).
+``ase_needles/testing/rough_reference.py`` solves ``M J = V' - V`` with the full 3x3 matrix
+assembled from the impulse's effect on the contact points, by another route than the
+kernels' eigen-decomposition (needles: a 2x2 solve in the plane of the axes; spheres: the
+tangent plane as one eigenspace).
 """
 
 import math
 
 import numpy as np
 import pytest
-import rough_reference as ref
-from twobody import apply_rule, needle_pair, random_perpendicular, random_unit, tup
 
 from ase_needles import EventDrivenDynamics, io, laws, needle_gas, sphere_gas
 from ase_needles import engine as eng
@@ -20,6 +18,14 @@ from ase_needles.analysis import Temperatures, temperatures
 from ase_needles.models import detect
 from ase_needles.models import needle_kernels as nk
 from ase_needles.models import sphere_kernels as sk
+from ase_needles.testing import rough_reference as ref
+from ase_needles.testing.twobody import (
+    apply_rule,
+    needle_pair,
+    random_perpendicular,
+    random_unit,
+    tup,
+)
 
 X, Z = (1.0, 0.0, 0.0), (0.0, 0.0, 1.0)
 
@@ -307,8 +313,8 @@ def test_tangential_restitution_out_of_range(beta):
         EventDrivenDynamics(atoms, 0.1, restitution=0.8, tangential_restitution=beta)
 
 
-def test_rough_spheres_need_spin():
-    atoms = sphere_gas(32, 0.2, seed=0)
+def test_rough_spheres_need_spin(smooth_spheres_32):
+    atoms = smooth_spheres_32
     with pytest.raises(ValueError, match="angular_velocity"):
         EventDrivenDynamics(atoms, 0.1, restitution=0.8, tangential_restitution=0.0)
 
@@ -319,8 +325,8 @@ def test_rough_spheres_need_spin():
     (lambda a: a.arrays["angular_velocity"].__setitem__((0, 1), math.nan), "angular_velocity"),
     (lambda a: a.arrays.pop("inertia"), "inertia"),
 ])
-def test_bad_spinning_sphere_input(change, field):
-    atoms = sphere_gas(32, 0.2, seed=0, rot_temperature=1.0)
+def test_bad_spinning_sphere_input(change, field, spinning_spheres_32):
+    atoms = spinning_spheres_32
     change(atoms)
     with pytest.raises(ValueError, match=field):
         EventDrivenDynamics(atoms, 0.1, restitution=0.8, tangential_restitution=0.0)

@@ -54,12 +54,12 @@ import functools
 import math
 from dataclasses import dataclass
 
-import eventlog as el
 import numpy as np
 import pytest
 
 from ase_needles import EventDrivenDynamics, needle_gas, sphere_gas, theory
 from ase_needles.analysis import temperatures
+from ase_needles.testing import eventlog as el
 
 SPHERE_E, SPHERE_Q, SPHERE_PHI = 0.9, 0.4, 0.01
 SPHERE_N, SPHERE_SEEDS = 4000, tuple(range(1, 9))
@@ -230,12 +230,12 @@ def needle_repeats(beta, *, n=2000, density=NEEDLE_DENSITY, seed=1, start=10.0,
     """Record needle collisions one by one in the Haff stage and split them into repeats
     (the partner of either needle's previous collision) and fresh ones.
 
-    ``tests/eventlog.record`` drives the engine one collision at a time and keeps the two
-    needles' states after each; a needle's state before a collision is the one after its
-    previous collision (free flight keeps ``v`` and ``w``), so every collision's energy
-    change is exact. The partners before the record come from the engine's bookkeeping
-    (``last_partner``); the record, the bookkeeping and ``engine.particles`` all use the
-    engine's order of the needles, so ``atoms`` is not consulted.
+    ``ase_needles.testing.eventlog.record`` drives the engine one collision at a time and
+    keeps the two needles' states after each; a needle's state before a collision is the one
+    after its previous collision (free flight keeps ``v`` and ``w``), so every collision's
+    energy change is exact. The partners before the record come from the engine's
+    bookkeeping (``last_partner``); the record, the bookkeeping and ``engine.particles`` all
+    use the engine's order of the needles, so ``atoms`` is not consulted.
 
     Returns
     -------

@@ -12,10 +12,10 @@ import re
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
-from twobody import sphere_pair
 
 import ase_needles
 from ase_needles import EventDrivenDynamics, needle_gas, scene_kind, sphere_gas
+from ase_needles.testing.twobody import sphere_pair
 
 
 @pytest.fixture

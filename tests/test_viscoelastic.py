@@ -12,10 +12,10 @@ from collections import namedtuple
 
 import numpy as np
 import pytest
-from twobody import needle_pair, sphere_pair
 
 from ase_needles import EventDrivenDynamics, io, laws, sphere_gas, theory
 from ase_needles.analysis import Temperatures, temperatures
+from ase_needles.testing.twobody import needle_pair, sphere_pair
 
 V = laws.Viscoelastic
 RTOL = 1e-13

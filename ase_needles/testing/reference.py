@@ -11,7 +11,8 @@ systems.
 """
 
 import numpy as np
-import rough_reference
+
+from . import rough_reference
 
 
 def rotate(u, w, dt):

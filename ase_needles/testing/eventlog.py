@@ -523,8 +523,3 @@ def flight_bound(log, cell):
     t_next[seg.offset + seg.count - 1] = log.t_end
     dt = (t_next - seg.t)[:, None]
     return float(np.sum(np.abs(seg.x[:, 3:6]) * dt / cell + 1.0))
-
-
-def clean(result):
-    """Nothing crossed and every collision of a pair bounced."""
-    return not result["crossed"] and not result["unbounced"]
