@@ -8,8 +8,11 @@ edit of, say, ``vec.dot`` in an editable install, numba would load the old loop 
 
 So the package installs its own cache locator, asked before numba's: for a function
 defined in this package it keeps numba's usual place (the source's ``__pycache__``) but
-stamps the cache with the paths, sizes and checksums of all the ``COMPILED`` sources. Editing any of them makes every cached function of the package stale, and numba
-recompiles it on first use (about 1.5 min for the event loop). Functions outside the
+stamps the cache with the paths, sizes and checksums of all the ``COMPILED`` sources.
+Editing any of them makes every cached function of the package stale, and numba
+recompiles it on first use (about 1.5 min for the event loop; a process started before
+the edit keeps its own stamp, so a subprocess started after it compiles afresh). Functions
+outside the
 package are left to numba's own locators. Where ``__pycache__`` is not writable (an
 installation in a read-only ``site-packages``, whose sources do not change) the
 locator steps aside and numba's user-wide cache is used as before.
