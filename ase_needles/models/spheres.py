@@ -23,7 +23,7 @@ from ..laws import normal_restitution, tangential_restitution
 from ..vec import axpy, dot, row, store, sub
 from . import ParticleModel, common, register
 from . import sphere_kernels as sk
-from .sphere_packing import _fcc_cells, _melt
+from .sphere_packing import place
 
 #: the engine's state of a smooth sphere scene (a 64-byte record per sphere: ``pos``,
 #: ``tref``, ``vel`` and ``diameter`` in one cache line)
@@ -271,10 +271,11 @@ def sphere_gas(n, packing_fraction, *, diameter=1.0, mass=1.0, temperature=1.0,
                rot_temperature=None, inertia=None, seed=None):
     """A homogeneous fluid of ``n`` non-overlapping hard spheres in a cubic periodic box.
 
-    Spheres start on a face-centred lattice (cells per edge chosen so that the sites are
-    at least a diameter apart, vacancies at random) that is melted by hard-sphere Monte
-    Carlo, so any packing fraction up to 0.45 (below freezing, 0.494) is reached in about
-    a second for ``n = 10**4``.
+    Centres come from random sequential addition at a smaller diameter, pushed apart to
+    the diameter and equilibrated by hard-sphere Monte Carlo (``models.sphere_packing``),
+    so any packing fraction up to 0.45 (below freezing, 0.494) is reached; the pair
+    structure is that of the equilibrium fluid (``tests/test_scene_structure.py``). Build
+    times up to ``n = 10**6``: ``benchmarks/bench_build.py``, ``docs/performance.md``.
 
     Parameters
     ----------
@@ -315,21 +316,7 @@ def sphere_gas(n, packing_fraction, *, diameter=1.0, mass=1.0, temperature=1.0,
         raise ValueError(f"packing_fraction must be in (0, 0.45], got {packing_fraction}")
     rng = np.random.default_rng(seed)
     side = (n * math.pi * diameter**3 / (6.0 * packing_fraction)) ** (1.0 / 3.0)
-    cells = _fcc_cells(n, side)
-    a = side / np.asarray(cells, dtype=float)
-    basis = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
-    grid = np.stack(np.meshgrid(*[np.arange(c) for c in cells], indexing="ij"),
-                    axis=-1).reshape(-1, 3)
-    sites = ((grid[:, None, :] + basis[None, :, :]).reshape(-1, 3) + 0.25) * a
-    # random vacancies; sites stay in lattice order, so neighbours stay close in memory
-    positions = sites[np.sort(rng.choice(len(sites), size=n, replace=False))].copy()
-    # where the lattice sites are closer than a diameter, the Monte Carlo grows the
-    # spheres from the closest distance up to the diameter (a fluid compression)
-    reached = _melt(positions, side, diameter, 0.2 * diameter, 200, 20_000,
-                    rng.integers(2**62))
-    if reached < diameter:
-        raise ValueError(f"packing_fraction {packing_fraction}: could not place {n} "
-                         "spheres without overlap")
+    positions = place(n, side, diameter, rng)
     atoms = Atoms(common.SYMBOL * n, positions=positions % side, cell=[side] * 3, pbc=True)
     atoms.set_masses(np.full(n, float(mass)))
     atoms.set_velocities(common.thermal_velocities(rng, n, mass, temperature))
