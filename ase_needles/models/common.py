@@ -13,6 +13,20 @@ ORTHONORMAL_TOLERANCE = 1e-9
 SYMBOL = "X"
 
 
+def gas_atoms(positions, side):
+    """``Atoms`` of ``SYMBOL`` particles at ``positions`` in a periodic cube of ``side``.
+
+    Made from atomic numbers: ASE's parser of a formula string (``"X" * n``) takes
+    about 25 s for a million particles (measured, ``benchmarks/bench_build.py``).
+    """
+    from ase import Atoms
+    from ase.data import atomic_numbers
+
+    n = len(positions)
+    return Atoms(numbers=np.full(n, atomic_numbers[SYMBOL]), positions=positions,
+                 cell=[side] * 3, pbc=True)
+
+
 def first(bad):
     """Index of the first particle flagged in ``bad``, ``None`` if none is."""
     return int(np.argmax(bad)) if np.any(bad) else None

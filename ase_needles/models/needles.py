@@ -23,7 +23,6 @@ from collections import namedtuple
 from types import SimpleNamespace
 
 import numpy as np
-from ase import Atoms
 from numba import njit
 
 from ..engine.state import EventKind, PairStatus, carve, minimum_image, relative
@@ -33,11 +32,11 @@ from . import ParticleModel, register
 from . import needle_kernels as nk
 from .common import (
     ORTHONORMAL_TOLERANCE,
-    SYMBOL,
     check_finite,
     check_positive_array,
     check_range,
     first,
+    gas_atoms,
     kinetic_energy_with_spin,
     require_nonnegative,
     require_positive,
@@ -453,7 +452,7 @@ def needle_gas(n, density=None, *, side=None, length=1.0, mass=1.0, k=6.0,
     e_rot = 0.5 * inertia * np.sum(omega**2)
     omega *= math.sqrt(rot_temperature * n / e_rot) if e_rot > 0 else 0.0
 
-    atoms = Atoms(SYMBOL * n if n else "", positions=positions, cell=[side] * 3, pbc=True)
+    atoms = gas_atoms(positions, side)
     atoms.set_masses(np.full(n, float(mass)))
     atoms.set_velocities(velocities)
     atoms.set_array("axis", axis)

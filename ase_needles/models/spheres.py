@@ -16,7 +16,6 @@ from collections import namedtuple
 from types import SimpleNamespace
 
 import numpy as np
-from ase import Atoms
 
 from ..engine.state import PairStatus, carve, minimum_image, relative
 from ..laws import normal_restitution, tangential_restitution
@@ -317,7 +316,7 @@ def sphere_gas(n, packing_fraction, *, diameter=1.0, mass=1.0, temperature=1.0,
     rng = np.random.default_rng(seed)
     side = (n * math.pi * diameter**3 / (6.0 * packing_fraction)) ** (1.0 / 3.0)
     positions = place(n, side, diameter, rng)
-    atoms = Atoms(common.SYMBOL * n, positions=positions % side, cell=[side] * 3, pbc=True)
+    atoms = common.gas_atoms(positions % side, side)
     atoms.set_masses(np.full(n, float(mass)))
     atoms.set_velocities(common.thermal_velocities(rng, n, mass, temperature))
     atoms.set_array("diameter", np.full(n, float(diameter)))
