@@ -191,38 +191,52 @@ def energy_deviation(ens, rot_weight=1.0):
 # what causes the gaps
 
 
-def sphere_rate_balance(v, w, beta, rng, pairs=2_000_000, restitution=SPHERE_E,
-                        inertia=0.1):
+def sphere_rate_balance(v, w, beta, rng, pairs=8_000_000, restitution=SPHERE_E,
+                        inertia=0.1, batch=2_000_000):
     """``(dE_tr/dt / T_tr) / (dE_rot/dt / T_rot)`` of the Boltzmann collision integral over
-    a sample of sphere velocities ``v`` and spins ``w`` (unit mass and diameter).
+    a sample of sphere velocities ``v`` and spins ``w`` (unit mass and diameter), and its
+    Monte Carlo standard error.
 
     Random pairs of the sample meet along a random normal at the rate ``|g . n|`` (molecular
     chaos, but the sample's own one-particle distribution); the rule is applied as in
-    ``docs/collision_rules.md``. 1 means the sample's ratio is stationary.
+    ``docs/collision_rules.md``. 1 means the sample's ratio is stationary. The pairs are
+    independent draws, so the error of the ratio of the two means follows from their
+    variances and covariance (first order in ``1 / pairs``).
     """
-    i, j = rng.integers(len(v), size=(2, pairs))
-    i, j = i[i != j], j[i != j]
-    normal = rng.normal(size=(len(i), 3))
-    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
-    g = v[i] - v[j]
-    gn = np.einsum("ni,ni->n", g, normal)
-    # a random normal approaches for half the pairs; the rest are not collisions
-    keep = gn < 0
-    i, j, normal, g, gn = i[keep], j[keep], normal[keep], g[keep], gn[keep]
-    rel = g - 0.5 * np.cross(w[i] + w[j], normal)
-    vn = np.einsum("ni,ni->n", rel, normal)
-    vt = rel - vn[:, None] * normal
     mu, q = 2.0, 2.0 / (4.0 * inertia)
-    impulse = (-(1.0 + restitution) * vn[:, None] * normal / mu
-               - (1.0 + beta) * vt / (mu + q))
-    spin = -np.cross(normal, impulse) / (2.0 * inertia)
-    d_tr = 0.5 * (np.sum((v[i] + impulse) ** 2 + (v[j] - impulse) ** 2, axis=1)
-                  - np.sum(v[i] ** 2 + v[j] ** 2, axis=1))
-    d_rot = 0.5 * inertia * (np.sum((w[i] + spin) ** 2 + (w[j] + spin) ** 2, axis=1)
-                             - np.sum(w[i] ** 2 + w[j] ** 2, axis=1))
+    sums = np.zeros(6)  # count, a, b, a^2, b^2, a b
+    for start in range(0, pairs, batch):
+        i, j = rng.integers(len(v), size=(2, min(batch, pairs - start)))
+        normal = rng.normal(size=(len(i), 3))
+        normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+        g = v[i] - v[j]
+        gn = np.einsum("ni,ni->n", g, normal)
+        # a random normal approaches for half the pairs (the rest are not collisions);
+        # a particle does not meet itself
+        keep = (gn < 0) & (i != j)
+        i, j, normal, g, gn = i[keep], j[keep], normal[keep], g[keep], gn[keep]
+        rel = g - 0.5 * np.cross(w[i] + w[j], normal)
+        vn = np.einsum("ni,ni->n", rel, normal)
+        vt = rel - vn[:, None] * normal
+        impulse = (-(1.0 + restitution) * vn[:, None] * normal / mu
+                   - (1.0 + beta) * vt / (mu + q))
+        spin = -np.cross(normal, impulse) / (2.0 * inertia)
+        d_tr = 0.5 * (np.sum((v[i] + impulse) ** 2 + (v[j] - impulse) ** 2, axis=1)
+                      - np.sum(v[i] ** 2 + v[j] ** 2, axis=1))
+        d_rot = 0.5 * inertia * (np.sum((w[i] + spin) ** 2 + (w[j] + spin) ** 2, axis=1)
+                                 - np.sum(w[i] ** 2 + w[j] ** 2, axis=1))
+        a, b = -gn * d_tr, -gn * d_rot
+        sums += (len(a), a.sum(), b.sum(), a @ a, b @ b, a @ b)
+    m = sums[0]
+    a_mean, b_mean = sums[1] / m, sums[2] / m
+    var_a = sums[3] / m - a_mean**2
+    var_b = sums[4] / m - b_mean**2
+    cov = sums[5] / m - a_mean * b_mean
     t_tr = np.mean(np.sum(v * v, axis=1)) / 3.0
     t_rot = inertia * np.mean(np.sum(w * w, axis=1)) / 3.0
-    return (np.mean(-gn * d_tr) / t_tr) / (np.mean(-gn * d_rot) / t_rot)
+    ratio = (a_mean / t_tr) / (b_mean / t_rot)
+    rel_var = (var_a / a_mean**2 + var_b / b_mean**2 - 2.0 * cov / (a_mean * b_mean)) / m
+    return ratio, ratio * math.sqrt(rel_var)
 
 
 def needle_repeats(beta, *, n=2000, density=NEEDLE_DENSITY, seed=1, start=10.0,
@@ -367,17 +381,25 @@ def test_sphere_gap_is_the_spin_velocity_correlation():
     v2, w2 = np.sum(v * v, axis=1), np.sum(w * w, axis=1)
     assert np.mean(v2 * w2) / (v2.mean() * w2.mean()) - 1.0 > 0.04  # measured 0.07
     rng = np.random.default_rng(0)
-    own = sphere_rate_balance(v, w, 0.0, rng)
-    shuffled = sphere_rate_balance(v, w[rng.permutation(len(w))], 0.0, rng)
+    own, own_err = sphere_rate_balance(v, w, 0.0, rng)
+    shuffled, shuffled_err = sphere_rate_balance(v, w[rng.permutation(len(w))], 0.0, rng)
     t_tr, t_rot = v2.mean() / 3.0, 0.1 * w2.mean() / 3.0
-    gauss = sphere_rate_balance(rng.normal(0.0, math.sqrt(t_tr), v.shape),
-                                rng.normal(0.0, math.sqrt(t_rot / 0.1), w.shape), 0.0, rng)
+    # Gaussians scaled to the sample's temperatures exactly: the balance depends on
+    # T_rot / T_tr, whose sampling scatter would otherwise add to the comparison
+    gv = rng.normal(size=v.shape)
+    gw = rng.normal(size=w.shape)
+    gv *= math.sqrt(3.0 * t_tr / np.mean(np.sum(gv * gv, axis=1)))
+    gw *= math.sqrt(3.0 * t_rot / 0.1 / np.mean(np.sum(gw * gw, axis=1)))
+    gauss, gauss_err = sphere_rate_balance(gv, gw, 0.0, rng)
     d_tr, d_rot = theory.sphere_energy_rates(t_tr, t_rot, restitution=SPHERE_E, beta=0.0,
                                              packing_fraction=SPHERE_PHI)
     closed = (d_tr / t_tr) / (d_rot / t_rot)
-    # measured: own 0.988, shuffled and Gaussian 1.033, closed form 1.033
-    assert gauss == pytest.approx(closed, abs=0.006)
-    assert shuffled == pytest.approx(closed, abs=0.006)
+    # measured: own 0.9974, shuffled 1.0395, Gaussian 1.0455 (each +- 0.0017, 8e6
+    # pairs; the error checked against the scatter of independent estimates), closed form
+    # 1.0436
+    assert max(own_err, shuffled_err, gauss_err) < 0.003
+    assert abs(gauss - closed) < 4.0 * gauss_err, (gauss, gauss_err, closed)
+    assert abs(shuffled - closed) < 4.0 * shuffled_err, (shuffled, shuffled_err, closed)
     assert closed > 1.02
     assert abs(own - 1.0) < 0.5 * (closed - 1.0), (own, shuffled, gauss, closed)
 
@@ -515,9 +537,9 @@ def main(argv=None):
                 print(f"    <v^2 w^2>/(<v^2><w^2>) - 1 = "
                       f"{np.mean(v2 * w2) / (v2.mean() * w2.mean()) - 1:.4f}, "
                       f"3<w^4>/(5<w^2>^2) - 1 = {0.6 * np.mean(w2**2) / w2.mean()**2 - 1:.4f}, "
-                      f"balance on own sample {sphere_rate_balance(v, w, beta, rng):.4f}, "
+                      f"balance on own sample {sphere_rate_balance(v, w, beta, rng)[0]:.4f}, "
                       f"spins shuffled "
-                      f"{sphere_rate_balance(v, w[rng.permutation(len(w))], beta, rng):.4f}")
+                      f"{sphere_rate_balance(v, w[rng.permutation(len(w))], beta, rng)[0]:.4f}")
     else:
         n, density = args.n or NEEDLE_N, args.density or NEEDLE_DENSITY
         for beta in args.betas or (-0.5, 0.0, 0.5):
