@@ -22,6 +22,7 @@ from tqdm.auto import tqdm
 
 from . import engine as eng
 from . import laws
+from .errors import integer, real
 from .io import ExtxyzWriter
 from .models import detect
 
@@ -39,6 +40,16 @@ EVENT_BUDGET = 500_000
 #: collisions per particle per mean free time beyond which a run is stopped as collapsed
 #: (a homogeneous gas has about 1; chattering needle pairs raise it to a few)
 RUNAWAY_RATE = 1e4
+#: events per particle (collisions and cell crossings) one sample may be expected to take
+#: before the run warns that it will take very long (``LongSampleWarning``)
+LONG_SAMPLE = 1e6
+
+
+class LongSampleWarning(RuntimeWarning):
+    """A sample is about to start that will take more than ``LONG_SAMPLE`` events per
+    particle (a timestep of very many mean free times); it runs, with a progress bar,
+    and Ctrl-C stops it keeping the state reached. Make it an error with
+    ``warnings.simplefilter("error", LongSampleWarning)``."""
 
 
 def mean_free_time(atoms, kind=None):
@@ -121,14 +132,18 @@ class EventDrivenDynamics(MolecularDynamics):
                  graze=DEFAULT_GRAZE, search_horizon=HORIZON_MEAN_FREE_TIMES,
                  append_trajectory=False, progress=None, **kwargs):
         self.law = laws.make_law(restitution, tangential_restitution)
+        timestep = real("timestep", timestep, "a positive finite number")
         if not (timestep > 0 and math.isfinite(timestep)):
             raise ValueError(f"timestep must be positive and finite, got {timestep!r}")
+        graze = real("graze", graze, "a positive finite number")
         if not (graze > 0 and math.isfinite(graze)):
             raise ValueError(f"graze must be positive and finite, got {graze!r}")
+        search_horizon = real("search_horizon", search_horizon, "a positive number (inf: none)")
         if not search_horizon > 0:
             raise ValueError(f"search_horizon must be positive (inf: none), "
                              f"got {search_horizon!r}")
-        if int(loginterval) < 1:
+        loginterval = integer("loginterval", loginterval, "a positive integer")
+        if loginterval < 1:
             raise ValueError(f"loginterval must be a positive integer, got {loginterval!r}")
         self.model = self._scene_model(atoms)
         # "auto": off until a collapse; "adaptive": t_c follows the mean free time
@@ -139,6 +154,8 @@ class EventDrivenDynamics(MolecularDynamics):
             self.collision_model = "auto" if collision_time is None else "adaptive"
             collision_time = 0.0
         else:
+            collision_time = real("collision_time", collision_time,
+                                  'a non-negative number, "adaptive" or None')
             self.collision_model = "fixed"
         if not (collision_time >= 0 and math.isfinite(collision_time)):
             raise ValueError(f"collision_time must be non-negative and finite, "
@@ -281,13 +298,22 @@ class EventDrivenDynamics(MolecularDynamics):
         settings["tc_energy"] = energy
 
     def _advance(self, time=math.inf, collisions=None, bar=None):
-        """Run the engine to ``time`` or a total of ``collisions``; sync ``atoms``."""
+        """Run the engine to ``time`` or a total of ``collisions``; sync ``atoms``.
+
+        Returns the fraction of the sample that ``bar`` has been advanced by (it moves
+        at every event budget, so that a long sample shows its progress)."""
+        start = (self._engine_now(), self.engine.collisions)
+        shown = 0.0
         try:
             while True:
                 self._update_collision_time()
                 c0, t0 = self.engine.collisions, self._engine_now()
                 status = self.engine.advance(time, collisions, EVENT_BUDGET)
                 if bar is not None:
+                    if status == eng.Status.EVENT_BUDGET:
+                        done = self._sample_fraction(start, time, collisions)
+                        bar.update(done - shown)
+                        shown = done
                     bar.set_postfix_str(f"coll/N={self.collisions_per_particle:.4g}",
                                         refresh=False)
                 if status != eng.Status.EVENT_BUDGET:
@@ -302,6 +328,49 @@ class EventDrivenDynamics(MolecularDynamics):
             raise RuntimeError("no further events will ever happen (nothing moves): "
                                "give a finite time to advance to")
         self._sync_atoms()
+        return shown
+
+    def _sample_fraction(self, start, time, collisions):
+        """How far the engine is from ``start`` (time, collisions) towards ``time`` or a
+        total of ``collisions``, whichever it will reach first, in ``[0, 1]``."""
+        t0, c0 = start
+        done = 0.0
+        if math.isfinite(time) and time > t0:
+            done = (self._engine_now() - t0) / (time - t0)
+        if collisions is not None and collisions > c0:
+            done = max(done, (self.engine.collisions - c0) / (collisions - c0))
+        return min(max(done, 0.0), 1.0)
+
+    def _warn_long_sample(self, time, collisions):
+        """Warn (``LongSampleWarning``) if the sample to ``time`` or a total of
+        ``collisions`` is expected to take more than ``LONG_SAMPLE`` events per particle.
+
+        The expectation is the theory's: collisions at the current mean free time and
+        cell crossings at the current velocities. A cooling gas slows down, so it errs
+        on the long side. Returns whether it warned."""
+        p = self.engine.particles
+        n = len(p.mass)
+        tau = self.model.mean_free_time(self.atoms.get_volume(), p.mass, p.vel,
+                                        self._engine_arrays())
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            span = time - self._engine_now()
+            if collisions is not None:
+                span = min(span, 2.0 * (collisions - self.collisions) / n * tau)
+            crossing_rate = float(np.sum(np.abs(p.vel) / self.engine.book.cell_size)) / n
+            per_collisions = span / tau if math.isfinite(tau) else 0.0
+            per_crossings = span * crossing_rate if crossing_rate > 0 else 0.0
+        events = per_collisions + per_crossings
+        if not events > LONG_SAMPLE:
+            return False
+        warnings.warn(
+            f"the sample from t = {self._engine_now():.6g} to "
+            f"{min(time, self._engine_now() + span):.6g} is expected to take "
+            f"{events:.3g} events per particle ({per_collisions:.3g} mean free times, "
+            f"{per_crossings:.3g} cell crossings), about {events * n:.3g} in all: it may "
+            "not end for a very long time. Sample more often (a smaller timestep, or "
+            "run_log) or stop at a collision count (run_until(collisions=...)); Ctrl-C "
+            "stops it cleanly, keeping the state reached", LongSampleWarning, stacklevel=5)
+        return True
 
     def _engine_now(self):
         """Time of the last processed event (the engine need not be synchronised)."""
@@ -450,12 +519,14 @@ class EventDrivenDynamics(MolecularDynamics):
         with tqdm(total=total, unit="sample", disable=self._bar_disabled(), leave=False,
                   dynamic_ncols=True) as bar:
             j = 0
+            warned = False
             while self.nsteps < self.max_steps:
                 t, c = target(j)
                 j += 1
-                self._advance(t, c, bar)
+                warned = warned or self._warn_long_sample(t, c)
+                shown = self._advance(t, c, bar)
                 self.nsteps += 1
-                bar.update(1)
+                bar.update(1 - shown)
                 self.call_observers()
                 finished = done() if done is not None else False
                 yield self.nsteps >= self.max_steps or finished

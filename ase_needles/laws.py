@@ -25,6 +25,7 @@ import numpy as np
 from numba import types
 from numba.extending import overload
 
+from .errors import InputTypeError, is_real, type_name
 from .vec import JIT
 
 Smooth = namedtuple("Smooth", ["restitution"])
@@ -211,10 +212,13 @@ def viscoelastic_law(restitution, speed):
     Raises
     ------
     ValueError
-        Naming the parameter, for a value out of range or not a number.
+        Naming the parameter, for a value out of range (``InputTypeError``, also a
+        ``TypeError``, for one that is not a number).
     """
     e = _number("restitution", restitution, VISCOELASTIC_E_MIN, 1.0)
-    if not (_is_number(speed) and 0.0 < float(speed) < math.inf):
+    if not is_real(speed):
+        raise InputTypeError(f"speed must be a positive finite number, not {type_name(speed)}")
+    if not 0.0 < float(speed) < math.inf:
         raise ValueError(f"speed must be a positive finite number, got {speed!r}")
     c1, c2 = VISCOELASTIC_C1, VISCOELASTIC_C2
     # the smaller root, written without cancellation as e -> 1
@@ -222,22 +226,17 @@ def viscoelastic_law(restitution, speed):
     return Viscoelastic(x / float(speed) ** 0.2)
 
 
-def _is_number(value):
-    return not isinstance(value, (bool, np.bool_)) and isinstance(
-        value, (int, float, np.integer, np.floating))
-
-
 def _number(name, value, lo, hi):
-    if not _is_number(value):
-        raise ValueError(f"{name} must be a number in [{lo:g}, {hi:g}], got "
-                         f"{type(value).__name__} {value!r}")
+    if not is_real(value):
+        raise InputTypeError(f"{name} must be a number in [{lo:g}, {hi:g}], not "
+                             f"{type_name(value)}")
     if not (lo <= float(value) <= hi):
         raise ValueError(f"{name} must be in [{lo:g}, {hi:g}], got {value!r}")
     return float(value)
 
 
-_ACCEPTED = ("a number in [0, 1] (a constant e) or laws.Viscoelastic(delta) (e of the "
-             "impact speed)")
+_ACCEPTED = ("one number in [0, 1] (a constant e) or a collision law such as "
+             "laws.Viscoelastic(delta) (e depending on the impact speed)")
 
 
 def _normal_part(restitution):
@@ -245,13 +244,21 @@ def _normal_part(restitution):
     # the exact class: another tuple with a field "delta" is not this law
     if type(restitution) is Viscoelastic:
         delta = restitution.delta
-        if not (_is_number(delta) and 0.0 <= float(delta) < math.inf):
+        if not is_real(delta):
+            raise InputTypeError(f"restitution={restitution!r}: delta must be a finite "
+                                 f"number >= 0 (speed**(-1/5)), not {type_name(delta)}")
+        if not 0.0 <= float(delta) < math.inf:
             raise ValueError(f"restitution={restitution!r}: delta must be a finite number "
                              f">= 0 (speed**(-1/5)), got {delta!r}")
         return Viscoelastic(float(delta))
-    if not _is_number(restitution):
-        raise ValueError(f"restitution must be {_ACCEPTED}, got "
-                         f"{type(restitution).__name__} {restitution!r}")
+    if not is_real(restitution):
+        # an array or a list is most likely one e per particle or per pair, which no
+        # law here has: say so rather than call it out of range
+        per = (" (one e holds for every collision)"
+               if type(restitution) in (list, tuple) or isinstance(restitution, np.ndarray)
+               else "")
+        raise InputTypeError(f"restitution must be {_ACCEPTED}, not "
+                             f"{type_name(restitution)}{per}")
     return _number("restitution", restitution, 0.0, 1.0)
 
 
@@ -275,8 +282,10 @@ def make_law(restitution, tangential_restitution=-1.0):
     Raises
     ------
     ValueError
-        Naming the parameter, for a value out of range, NaN, or of a type not accepted
-        (arrays, lists, callables, strings, None, other laws).
+        Naming the parameter, for a value out of range or NaN.
+    ase_needles.errors.InputTypeError
+        Naming the parameter, for a type not accepted (arrays, lists, callables, strings,
+        None, other laws); a ``TypeError`` and a ``ValueError``.
     """
     normal = _normal_part(restitution)
     beta = _number("tangential_restitution", tangential_restitution, -1.0, 1.0)

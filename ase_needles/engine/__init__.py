@@ -35,6 +35,25 @@ from .state import COUNTERS, SETTINGS, Book, EventKind, PairStatus, Status, carv
 #: Smaller scenes fit in cache and keep the user's labels, so their engine arrays read in
 #: the user's order.
 SORT_MIN_PARTICLES = 4096
+#: linked cells kept per particle at most (with at least ``MIN_CELL_CAP`` in all): cells
+#: one interaction range wide number ``V / reach^3``, which in a dilute scene is far more
+#: than the particles (mostly empty cells, and memory growing with the box, not with
+#: ``N``); beyond the cap the cells are made wider, which changes no motion
+MAX_CELLS_PER_PARTICLE = 32
+MIN_CELL_CAP = 2**15
+
+
+def cell_grid(box, reach, n):
+    """Linked cells per direction: cells at least ``reach`` wide, as many as fit, but no
+    more than ``MAX_CELLS_PER_PARTICLE * n`` (or ``MIN_CELL_CAP``) in all, and at least
+    3 a side where the box holds 3 reaches."""
+    per = np.maximum(np.floor(np.asarray(box, dtype=np.float64) / reach), 1.0)
+    cap = max(MAX_CELLS_PER_PARTICLE * n, MIN_CELL_CAP)
+    with np.errstate(over="ignore"):
+        while np.prod(per) > cap and per.max() > 3:
+            k = int(np.argmax(per))
+            per[k] = max(3.0, np.floor(per[k] / 2.0))
+    return per.astype(np.int64)
 
 
 def _spread_bits(x):
@@ -120,7 +139,7 @@ class EventEngine:
         box = np.asarray(box, dtype=np.float64)
         state = {name: np.array(arrays[name], dtype=np.float64) for name in model.arrays}
         state["mass"] = np.array(masses, dtype=np.float64)
-        ncell = np.maximum(np.floor(box / model.reach(state)).astype(np.int64), 1)
+        ncell = cell_grid(box, model.reach(state), n)
         pos %= box  # wrapped before their cells are known
         vel = np.array(velocities, dtype=np.float64)
         if sort is None:
@@ -228,5 +247,5 @@ class EventEngine:
 
 
 __all__ = ["EventEngine", "Status", "EventKind", "PairStatus", "SETTINGS", "COUNTERS",
-           "advance", "collision_time", "search_horizon", "spatial_order",
+           "advance", "collision_time", "search_horizon", "spatial_order", "cell_grid",
            "SORT_MIN_PARTICLES"]

@@ -5,10 +5,16 @@ import math
 
 import numpy as np
 
+from ..errors import InputTypeError, integer, real, type_name
 from ..vec import dot, row
 
 #: tolerance for "unit" axes and "perpendicular" angular velocities
 ORTHONORMAL_TOLERANCE = 1e-9
+#: how far outside the cell a position may be, in cell lengths: wrapping a coordinate
+#: ``x`` into the box is exact only to an ulp of ``x``, and at 1e6 box lengths that is
+#: 1e-10 of the box, the tolerance of the overlap check; farther out the wrapped place
+#: means little, and such a position is more likely a unit or scaling slip than a run
+FAR_OUTSIDE = 1e6
 #: chemical symbol given to particles: not an element, so no viewer guesses chemistry
 SYMBOL = "X"
 
@@ -25,12 +31,58 @@ def check_common(atoms):
         raise ValueError("atoms: a scene needs at least one particle")
     check_cell(atoms)
     check_finite("positions", atoms.positions, (n, 3))
-    check_finite("momenta", atoms.get_momenta(), (n, 3))
+    check_inside(atoms.positions, np.diag(np.asarray(atoms.cell)))
+    momenta = atoms.get_momenta()
+    check_finite("momenta", momenta, (n, 3))
     masses = atoms.get_masses()
     check_finite("masses", masses, (n,))
     if np.any(masses <= 0):
         i = int(np.argmax(masses <= 0))
         raise ValueError(f"masses must be positive; particle {i} has mass = {float(masses[i])!r}")
+    with np.errstate(over="ignore"):
+        velocities = momenta / masses[:, None]
+    i = first(~np.isfinite(velocities).all(axis=1))
+    if i is not None:
+        raise ValueError(f"momenta: particle {i} has the velocity p/m = "
+                         f"{velocities[i].tolist()!r} (momenta {momenta[i].tolist()!r}, mass "
+                         f"{float(masses[i])!r}), beyond floating point")
+
+
+def check_energy(model, atoms):
+    """The scene's kinetic energy, translational and rotational, finite: a state whose
+    energy overflows cannot be run (every collision computes it in part)."""
+    arrays = {name: atoms.arrays[name] for name in model.arrays}
+    with np.errstate(over="ignore", invalid="ignore"):
+        e_tr, e_rot = model.energies(atoms.get_masses(), atoms.get_velocities(), arrays)
+    for what, e, field in (("translational", e_tr, "momenta"),
+                           ("rotational", e_rot, "angular_velocity")):
+        if not math.isfinite(e):
+            raise ValueError(f"{field}: the {what} kinetic energy of the scene overflows "
+                             f"(= {e!r}); scale the {field} down, or the units")
+
+
+def check_inside(positions, lengths):
+    """Positions within ``FAR_OUTSIDE`` cell lengths of the cell."""
+    with np.errstate(over="ignore"):
+        far = np.abs(positions) / lengths
+    i = first(np.any(far > FAR_OUTSIDE, axis=1))
+    if i is not None:
+        raise ValueError(
+            f"positions: particle {i} is at {positions[i].tolist()!r}, "
+            f"{float(far[i].max()):.3g} cell lengths outside the cell "
+            f"{lengths.tolist()!r} (at most {FAR_OUTSIDE:g} are accepted: wrapped into the "
+            "box, a position that far out keeps too few digits to place the particle; "
+            "check the units and scaling of the positions)")
+
+
+def outside_note(positions, lengths, i, what="particle"):
+    """`` (particle i at x, outside the cell, wrapped to y)`` if ``i`` lies outside the
+    cell, else an empty string: what an error about a wrapped position should say."""
+    x = positions[i]
+    if np.all((x >= 0) & (x < lengths)):
+        return ""
+    return (f" ({what} {i} was at {x.tolist()!r}, outside the cell "
+            f"{lengths.tolist()!r}, and was wrapped to {np.mod(x, lengths).tolist()!r})")
 
 
 def check_positive_array(atoms, name, what):
@@ -67,7 +119,11 @@ def check_range(atoms, reach):
 
 
 def check_finite(name, value, shape):
+    """``value`` real numbers of shape ``shape``, all finite."""
     value = np.asarray(value)
+    if value.dtype.kind not in "iuf":
+        raise InputTypeError(f"{name} must hold real numbers (integers or floats), not "
+                             f"{type_name(value)}")
     if value.shape != shape:
         raise ValueError(f"{name} must have shape {shape}, got {value.shape}")
     if not np.all(np.isfinite(value)):
@@ -77,13 +133,27 @@ def check_finite(name, value, shape):
 
 
 def require_positive(name, value):
-    if not (value > 0 and math.isfinite(value)):
-        raise ValueError(f"{name} must be positive and finite, got {value}")
+    """``value``, a positive finite number, as a float (else an error naming ``name``)."""
+    x = real(name, value, "a positive finite number")
+    if not (x > 0 and math.isfinite(x)):
+        raise ValueError(f"{name} must be positive and finite, got {value!r}")
+    return x
 
 
 def require_nonnegative(name, value):
-    if not (value >= 0 and math.isfinite(value)):
-        raise ValueError(f"{name} must be non-negative and finite, got {value}")
+    """``value``, a non-negative finite number, as a float."""
+    x = real(name, value, "a non-negative finite number")
+    if not (x >= 0 and math.isfinite(x)):
+        raise ValueError(f"{name} must be non-negative and finite, got {value!r}")
+    return x
+
+
+def require_count(name, value):
+    """``value``, a positive whole number (of particles), as an int."""
+    n = integer(name, value, "a positive integer")
+    if n < 1:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    return n
 
 
 def thermal_velocities(rng, n, mass, temperature):

@@ -39,6 +39,8 @@ from .common import (
     check_range,
     first,
     kinetic_energy_with_spin,
+    real,
+    require_count,
     require_nonnegative,
     require_positive,
     spatial_order,
@@ -274,19 +276,23 @@ class NeedleModel(ParticleModel):
                 f"physical limit); needle {i} has inertia = "
                 f"{float(atoms.arrays['inertia'][i])!r}, k = {float(k[i])!r}")
         norm = np.linalg.norm(axis, axis=1)
-        i = first(np.abs(norm - 1.0) > ORTHONORMAL_TOLERANCE)
+        off = np.abs(norm - 1.0)
+        i = first(off > ORTHONORMAL_TOLERANCE)
         if i is not None:
             raise ValueError(f"axis must hold unit vectors (to {ORTHONORMAL_TOLERANCE:g}); "
-                             f"needle {i} has |axis| = {float(norm[i])!r}")
-        along = np.abs(np.sum(axis * omega, axis=1))
-        scale = np.linalg.norm(omega, axis=1)
+                             f"needle {i} has |axis| = {float(norm[i])!r}"
+                             + _rounding_hint(off.max()))
+        with np.errstate(over="ignore", invalid="ignore"):
+            along = np.abs(np.sum(axis * omega, axis=1))
+            scale = np.linalg.norm(omega, axis=1)
         i = first(along > ORTHONORMAL_TOLERANCE * scale)
         if i is not None:
             raise ValueError(
                 "angular_velocity must be perpendicular to axis (a thin rod has no spin "
                 f"about its own axis; tolerance {ORTHONORMAL_TOLERANCE:g} of "
                 f"|angular_velocity|); needle {i} has angular_velocity . axis = "
-                f"{float(along[i])!r}")
+                f"{float(along[i])!r}"
+                + _rounding_hint(float(np.max(along / np.where(scale > 0, scale, 1.0)))))
         check_range(atoms, atoms.arrays["length"].max())
 
     def reach(self, arrays):
@@ -342,6 +348,21 @@ class NeedleModel(ParticleModel):
         r = DISPLAY_RADIUS * length
         return [("orientation", needle_orientation(arrays["axis"])),
                 ("aspherical_shape", np.stack([r, r, length], axis=1))]
+
+
+#: off unit length (or perpendicular) by less than this looks like a file's rounding
+ROUNDING = 1e-6
+
+
+def _rounding_hint(worst):
+    """What to do about axes or angular velocities off by ``worst``, if that looks like
+    the rounding of a file written with few digits (ASE's writers keep 8)."""
+    if not worst < ROUNDING:
+        return ""
+    return (f"; every needle is within {ROUNDING:g}, which looks like numbers rounded by "
+            "a file written with few digits (ase.io.write keeps 8): renormalise "
+            "(axis /= |axis|, then remove the part of angular_velocity along it) or write "
+            "and read trajectories with ase_needles.io, which keeps all 17")
 
 
 def needle_orientation(axis):
@@ -415,7 +436,7 @@ def needle_gas(n, density=None, *, side=None, length=1.0, mass=1.0, k=6.0,
         momentum and angular velocities perpendicular to the axes, both rescaled so the
         instantaneous temperatures equal the requested ones exactly.
     """
-    require_positive("n", n)
+    n = require_count("n", n)
     if (density is None) == (side is None):
         raise ValueError(f"give one of density and side, got density={density!r}, "
                          f"side={side!r}")
@@ -425,6 +446,7 @@ def needle_gas(n, density=None, *, side=None, length=1.0, mass=1.0, k=6.0,
         require_positive("side", side)
     require_positive("length", length)
     require_positive("mass", mass)
+    k = real("k", k, "a number of at least 2")
     if not (k >= 2.0 and math.isfinite(k)):
         raise ValueError(f"k = m L^2/(2 I) must be finite and at least 2 (a dumbbell), got {k}")
     if rot_temperature is None:

@@ -260,7 +260,9 @@ def check_overlaps(atoms, tolerance=1e-10):
         k = int(np.argmax(bad))
         i, j = pairs[k]
         raise ValueError(f"positions: spheres {i} and {j} overlap (distance "
-                         f"{float(dist[k])!r} < contact {float(contact[k])!r})")
+                         f"{float(dist[k])!r} < contact {float(contact[k])!r})"
+                         + common.outside_note(atoms.positions, box, i, "sphere")
+                         + common.outside_note(atoms.positions, box, j, "sphere"))
 
 
 # ---------------------------------------------------------------------------------------
@@ -298,7 +300,7 @@ def sphere_gas(n, packing_fraction, *, diameter=1.0, mass=1.0, temperature=1.0,
     seed : int or numpy.random.Generator, optional
         Random seed.
     """
-    common.require_positive("n", n)
+    n = common.require_count("n", n)
     common.require_positive("diameter", diameter)
     common.require_positive("mass", mass)
     common.require_nonnegative("temperature", temperature)
@@ -311,6 +313,7 @@ def sphere_gas(n, packing_fraction, *, diameter=1.0, mass=1.0, temperature=1.0,
         if inertia > SHELL_INERTIA * mass * diameter**2 * (1.0 + 1e-12):
             raise ValueError(f"inertia must be at most m sigma^2 / 6 (a thin shell), got "
                              f"{inertia!r}")
+    packing_fraction = common.real("packing_fraction", packing_fraction, "a number in (0, 0.45]")
     if not 0.0 < packing_fraction <= 0.45:
         raise ValueError(f"packing_fraction must be in (0, 0.45], got {packing_fraction}")
     rng = np.random.default_rng(seed)
