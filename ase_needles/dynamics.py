@@ -168,6 +168,7 @@ class EventDrivenDynamics(MolecularDynamics):
         self.graze = float(graze)
         self.search_horizon = float(search_horizon)
         self.progress = progress
+        self._long_warned = False
         self.initial_energy = float(atoms.info.get("initial_energy", self._energy_of_atoms()))
         self._build_engine()
         self._update_collision_time()
@@ -303,24 +304,33 @@ class EventDrivenDynamics(MolecularDynamics):
         Returns the fraction of the sample that ``bar`` has been advanced by (it moves
         at every event budget, so that a long sample shows its progress)."""
         start = (self._engine_now(), self.engine.collisions)
+        events = self.engine.book.counters[0]["events"]
         shown = 0.0
         try:
             while True:
                 self._update_collision_time()
                 c0, t0 = self.engine.collisions, self._engine_now()
                 status = self.engine.advance(time, collisions, EVENT_BUDGET)
-                if bar is not None:
-                    if status == eng.Status.EVENT_BUDGET:
-                        done = self._sample_fraction(start, time, collisions)
+                if status == eng.Status.EVENT_BUDGET:
+                    done = self._sample_fraction(start, time, collisions)
+                    if not self._long_warned:
+                        # the estimate before the sample can miss (pairs that never
+                        # meet): what the sample has taken so far says it better
+                        taken = self.engine.book.counters[0]["events"] - events
+                        self._warn_long_sample(time, collisions,
+                                               taken / done if done > 0 else math.inf)
+                    if bar is not None:
                         bar.update(done - shown)
                         shown = done
+                if bar is not None:
                     bar.set_postfix_str(f"coll/N={self.collisions_per_particle:.4g}",
                                         refresh=False)
                 if status != eng.Status.EVENT_BUDGET:
                     break
                 self._check_runaway(self.engine.collisions - c0, self._engine_now() - t0)
-        except (KeyboardInterrupt, RuntimeError):
+        except BaseException:
             # between event budgets the state is consistent: hand it over and stop
+            # (Ctrl-C, the collapse error, a LongSampleWarning made an error)
             self.engine.synchronise()
             self._sync_atoms()
             raise
@@ -341,27 +351,43 @@ class EventDrivenDynamics(MolecularDynamics):
             done = max(done, (self.engine.collisions - c0) / (collisions - c0))
         return min(max(done, 0.0), 1.0)
 
-    def _warn_long_sample(self, time, collisions):
-        """Warn (``LongSampleWarning``) if the sample to ``time`` or a total of
-        ``collisions`` is expected to take more than ``LONG_SAMPLE`` events per particle.
+    def _warn_long_sample(self, time, collisions, projected=None):
+        """Warn (``LongSampleWarning``, once per run call) if the sample to ``time`` or a
+        total of ``collisions`` is expected to take more than ``LONG_SAMPLE`` events per
+        particle.
 
-        The expectation is the theory's: collisions at the current mean free time and
-        cell crossings at the current velocities. A cooling gas slows down, so it errs
-        on the long side. Returns whether it warned."""
+        Before the sample the expectation is the theory's: collisions at the current
+        mean free time and cell crossings at the current velocities (a cooling gas slows
+        down, so it errs on the long side). Inside it, ``projected`` is the sample's
+        events so far over the fraction of it done."""
+        if self._long_warned:
+            return
         p = self.engine.particles
         n = len(p.mass)
+        if projected is not None:
+            if projected > LONG_SAMPLE * n:
+                self._long_warned = True
+                warnings.warn(
+                    f"the sample to t = {time:.6g} (or {collisions} collisions) is on "
+                    f"course to take {projected / n:.3g} events per particle, about "
+                    f"{projected:.3g} in all, at t = {self._engine_now():.6g}: it may not "
+                    "end for a very long time; Ctrl-C stops it cleanly, keeping the state "
+                    "reached", LongSampleWarning, stacklevel=6)
+            return
         tau = self.model.mean_free_time(self.atoms.get_volume(), p.mass, p.vel,
                                         self._engine_arrays())
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             span = time - self._engine_now()
-            if collisions is not None:
+            # one particle never collides: its crossings run to the time
+            if collisions is not None and n > 1:
                 span = min(span, 2.0 * (collisions - self.collisions) / n * tau)
             crossing_rate = float(np.sum(np.abs(p.vel) / self.engine.book.cell_size)) / n
             per_collisions = span / tau if math.isfinite(tau) else 0.0
             per_crossings = span * crossing_rate if crossing_rate > 0 else 0.0
         events = per_collisions + per_crossings
         if not events > LONG_SAMPLE:
-            return False
+            return
+        self._long_warned = True
         warnings.warn(
             f"the sample from t = {self._engine_now():.6g} to "
             f"{min(time, self._engine_now() + span):.6g} is expected to take "
@@ -370,7 +396,6 @@ class EventDrivenDynamics(MolecularDynamics):
             "not end for a very long time. Sample more often (a smaller timestep, or "
             "run_log) or stop at a collision count (run_until(collisions=...)); Ctrl-C "
             "stops it cleanly, keeping the state reached", LongSampleWarning, stacklevel=5)
-        return True
 
     def _engine_now(self):
         """Time of the last processed event (the engine need not be synchronised)."""
@@ -519,11 +544,11 @@ class EventDrivenDynamics(MolecularDynamics):
         with tqdm(total=total, unit="sample", disable=self._bar_disabled(), leave=False,
                   dynamic_ncols=True) as bar:
             j = 0
-            warned = False
+            self._long_warned = False
             while self.nsteps < self.max_steps:
                 t, c = target(j)
                 j += 1
-                warned = warned or self._warn_long_sample(t, c)
+                self._warn_long_sample(t, c)
                 shown = self._advance(t, c, bar)
                 self.nsteps += 1
                 bar.update(1 - shown)

@@ -140,7 +140,7 @@ def detect(atoms):
         Naming the field: arrays of two families, of none, or missing; anything the
         model's ``validate`` refuses.
     """
-    from .common import check_common, check_energy
+    from .common import check_common, check_double, check_energy
 
     names = set(atoms.arrays)
     found = [m for m in _MODELS if names & set(m.markers)]
@@ -159,6 +159,7 @@ def detect(atoms):
         raise ValueError(f"{model.name} scene is missing the array(s) {missing}")
     check_common(atoms)
     model.validate(atoms)
+    check_double(atoms, model.moving)
     check_energy(model, atoms)
     return model
 

@@ -15,6 +15,9 @@ ORTHONORMAL_TOLERANCE = 1e-9
 #: 1e-10 of the box, the tolerance of the overlap check; farther out the wrapped place
 #: means little, and such a position is more likely a unit or scaling slip than a run
 FAR_OUTSIDE = 1e6
+#: the largest cell length, in interaction ranges: an ulp of the far side of the box is
+#: then 1e-11 of a particle's size
+MAX_RANGES = 1e5
 #: chemical symbol given to particles: not an element, so no viewer guesses chemistry
 SYMBOL = "X"
 
@@ -34,11 +37,13 @@ def check_common(atoms):
     check_inside(atoms.positions, np.diag(np.asarray(atoms.cell)))
     momenta = atoms.get_momenta()
     check_finite("momenta", momenta, (n, 3))
+    check_double(atoms, ("positions", "momenta"))
     masses = atoms.get_masses()
     check_finite("masses", masses, (n,))
     if np.any(masses <= 0):
         i = int(np.argmax(masses <= 0))
         raise ValueError(f"masses must be positive; particle {i} has mass = {float(masses[i])!r}")
+    check_info(atoms.info)
     with np.errstate(over="ignore"):
         velocities = momenta / masses[:, None]
     i = first(~np.isfinite(velocities).all(axis=1))
@@ -46,6 +51,40 @@ def check_common(atoms):
         raise ValueError(f"momenta: particle {i} has the velocity p/m = "
                          f"{velocities[i].tolist()!r} (momenta {momenta[i].tolist()!r}, mass "
                          f"{float(masses[i])!r}), beyond floating point")
+
+
+def check_double(atoms, names):
+    """The arrays ``names`` that a run writes its state back into are float64: ASE
+    writes into an existing array in place, so integers or float32 would silently
+    truncate the state at every sample."""
+    for name in names:
+        a = atoms.arrays.get(name)
+        if a is not None and a.dtype != np.float64:
+            raise InputTypeError(
+                f"{name} must be a float64 array (the run writes its state back into it, "
+                f"and {a.dtype} would truncate it), not {type_name(a)}; "
+                f"atoms.arrays[{name!r}] = atoms.arrays[{name!r}].astype(float) converts it")
+
+
+def check_info(info):
+    """The entries of ``atoms.info`` a run continues from (a frame read back): ``time``
+    finite, ``collisions`` a count, ``initial_energy`` non-negative and finite."""
+    if "time" in info:
+        t = real("atoms.info['time']", info["time"], "a finite number")
+        if not math.isfinite(t):
+            raise ValueError(f"atoms.info['time'] must be finite, got {info['time']!r}")
+    if "collisions" in info:
+        c = integer("atoms.info['collisions']", info["collisions"],
+                    "a non-negative integer")
+        if not 0 <= c < 2**62:
+            raise ValueError(f"atoms.info['collisions'] must be a non-negative integer "
+                             f"(a count), got {info['collisions']!r}")
+    if "initial_energy" in info:
+        e = real("atoms.info['initial_energy']", info["initial_energy"],
+                 "a non-negative finite number")
+        if not (e >= 0 and math.isfinite(e)):
+            raise ValueError(f"atoms.info['initial_energy'] must be non-negative and "
+                             f"finite, got {info['initial_energy']!r}")
 
 
 def check_energy(model, atoms):
@@ -110,12 +149,26 @@ def check_cell(atoms):
 
 
 def check_range(atoms, reach):
+    """Cell lengths from 3 to ``MAX_RANGES`` interaction ranges ``reach``, and positions
+    that keep a fine fraction of ``reach`` when wrapped into the box."""
     lengths = np.diag(np.asarray(atoms.cell))
     if np.any(lengths < 3.0 * reach):
         raise ValueError(
             f"cell lengths {lengths.tolist()} must be at least 3 times the interaction range "
             f"{float(reach)!r} (needle length or sphere diameter), so that linked cells can "
             "hold it")
+    if np.any(lengths > MAX_RANGES * reach):
+        raise ValueError(
+            f"cell lengths {lengths.tolist()} must be at most {MAX_RANGES:g} times the "
+            f"interaction range {float(reach)!r}: near the far side of a larger box a "
+            "position keeps less than 1e-11 of a particle's size")
+    i = first(np.any(np.abs(atoms.positions) > FAR_OUTSIDE * reach, axis=1))
+    if i is not None:
+        raise ValueError(
+            f"positions: particle {i} is at {atoms.positions[i].tolist()!r}, more than "
+            f"{FAR_OUTSIDE:g} interaction ranges ({float(reach)!r}) from the origin: "
+            "wrapped into the box it would keep less than 1e-10 of a particle's size"
+            + outside_note(atoms.positions, lengths, i))
 
 
 def check_finite(name, value, shape):

@@ -455,6 +455,11 @@ def needle_gas(n, density=None, *, side=None, length=1.0, mass=1.0, k=6.0,
     require_nonnegative("rot_temperature", rot_temperature)
     rng = np.random.default_rng(seed)
     side = length * (n / density) ** (1.0 / 3.0) if side is None else float(side)
+    if not (side >= 3.0 * length * (1.0 - 1e-12) and math.isfinite(side)):
+        raise ValueError(
+            f"density {density!r} (side {side!r}) with n = {n}: the box side is "
+            f"{side / length:.4g} needle lengths, less than the 3 the engine needs; lower "
+            "the density or add needles")
     inertia = mass * length**2 / (2.0 * k)
 
     positions = spatial_order(rng.uniform(0.0, side, size=(n, 3)), side, length)

@@ -143,7 +143,9 @@ def _melt(pos, side, diameter, step, sweeps, max_sweeps, seed):
     large enough for a whole sweep's displacements once per sweep).
     """
     n = pos.shape[0]
-    nc = max(1, int(side / diameter))
+    # no more cells than 8 per sphere: a dilute box of diameter-wide cells would need
+    # memory for its volume (1e-300 packing: more cells than an array can have)
+    nc = max(1, int(min(side / diameter, (8.0 * n) ** (1.0 / 3.0) + 3.0)))
     if nc < 3:
         nc = 1
     head = np.empty(nc * nc * nc, np.int64)

@@ -37,6 +37,9 @@ SpinningSpheres = namedtuple(
 BALL_INERTIA = 0.1
 #: the largest inertia of a ball of mass m and diameter sigma (a thin shell, 2/3 m R^2)
 SHELL_INERTIA = 1.0 / 6.0
+#: the smallest inertia accepted, as a fraction of m sigma^2 (found by tests/test_fuzz.py:
+#: at 1e-40 a rough collision multiplied the energy by 1e42)
+MIN_INERTIA = 1e-12
 
 # ---------------------------------------------------------------------------------------
 # compiled hooks (inlined by engine.hooks); the same for both models except the spin
@@ -206,6 +209,14 @@ class SpinningSphereModel(SphereModel):
                 "inertia must be at most m sigma^2 / 6 (a thin spherical shell, the "
                 f"physical limit); sphere {i} has inertia = {float(inertia[i])!r}, "
                 f"m sigma^2 / 6 = {float(limit[i])!r}")
+        small = common.first(inertia < MIN_INERTIA * atoms.get_masses()
+                             * atoms.arrays["diameter"] ** 2)
+        if small is not None:
+            raise ValueError(
+                f"inertia must be at least {MIN_INERTIA:g} m sigma^2 (a numerical limit: "
+                "the round-off of a rough collision's normal impulse turns the sphere by "
+                "m sigma^2 / I times too much); sphere "
+                f"{small} has inertia = {float(inertia[small])!r}")
         common.check_range(atoms, atoms.arrays["diameter"].max())
         check_overlaps(atoms)
 
