@@ -557,7 +557,11 @@ class OrientationalOrder(_SceneAnalysis):
     def _single_frame(self):
         super()._single_frame()
         i = self._frame_index
-        axes = self._data("axis")
+        axes = self._data("axis", required=False)
+        if axes is None:
+            raise ValueError(
+                f"OrientationalOrder needs needles: frame {self._ts.frame} carries no "
+                "'axis' array (a sphere scene has no orientation to order)")
         e = self._velocities() if isinstance(self.direction, str) else self.direction
         q = order_parameter(axes, e)
         q = q[np.isfinite(q)]

@@ -313,12 +313,11 @@ class EventDrivenDynamics(MolecularDynamics):
                 status = self.engine.advance(time, collisions, EVENT_BUDGET)
                 if status == eng.Status.EVENT_BUDGET:
                     done = self._sample_fraction(start, time, collisions)
-                    if not self._long_warned:
+                    if not self._long_warned and done > 0:
                         # the estimate before the sample can miss (pairs that never
                         # meet): what the sample has taken so far says it better
                         taken = self.engine.book.counters[0]["events"] - events
-                        self._warn_long_sample(time, collisions,
-                                               taken / done if done > 0 else math.inf)
+                        self._warn_long_sample(time, collisions, taken / done)
                     if bar is not None:
                         bar.update(done - shown)
                         shown = done

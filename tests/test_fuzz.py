@@ -120,7 +120,8 @@ class _Timer:
 
 #: a change to a field may be refused under the name of another field that it makes bad
 ALIASES = {
-    "positions": {"positions"},
+    # a positions array of another length changes len(atoms): then the others misfit
+    "positions": {"positions", "must have shape", "at least one particle"},
     "momenta": {"momenta", "angular_velocity"},
     "masses": {"mass", "inertia", "momenta"},
     "cell": {"cell", "positions"},
@@ -388,8 +389,11 @@ def run_trial(atoms, params, changed, tmp_path):
             with _Timer(RUN_SECONDS):
                 dyn.run_until(t_end, collisions=c_end)
         except LongSampleWarning as w:
+            # before the sample nothing has moved; inside it, the state reached is
+            # handed over (and checked below like any other)
             note(f"warned: {w}")
-            assert np.array_equal(atoms.positions, state[0]) and dyn.get_time() == state[1]
+            if dyn.get_time() == state[1]:
+                assert np.array_equal(atoms.positions, state[0])
             outcome = "warned"
         except RuntimeError as err:
             assert "inelastic collapse" in str(err), err

@@ -324,6 +324,9 @@ def sphere_gas(n, packing_fraction, *, diameter=1.0, mass=1.0, temperature=1.0,
         if inertia > SHELL_INERTIA * mass * diameter**2 * (1.0 + 1e-12):
             raise ValueError(f"inertia must be at most m sigma^2 / 6 (a thin shell), got "
                              f"{inertia!r}")
+        if inertia < MIN_INERTIA * mass * diameter**2:
+            raise ValueError(f"inertia must be at least {MIN_INERTIA:g} m sigma^2 (a "
+                             f"numerical limit), got {inertia!r}")
     packing_fraction = common.real("packing_fraction", packing_fraction, "a number in (0, 0.45]")
     if not 0.0 < packing_fraction <= 0.45:
         raise ValueError(f"packing_fraction must be in (0, 0.45], got {packing_fraction}")
