@@ -29,12 +29,11 @@ def type_name(value):
 
 
 def is_real(value):
-    """Whether ``value`` is one real number: Python or NumPy integers and floats and
-    0-d arrays of them; not ``bool``, complex, strings or arrays with elements."""
-    if isinstance(value, (bool, np.bool_)):
+    """Whether ``value`` is one real number: Python or NumPy integers and floats; not
+    ``bool``, complex, strings or arrays (a 0-d array too: where one number belongs,
+    an array is most likely a mistake)."""
+    if isinstance(value, (bool, np.bool_, np.ndarray)):
         return False
-    if isinstance(value, np.ndarray):
-        return value.ndim == 0 and value.dtype.kind in "iuf"
     return isinstance(value, (numbers.Real, np.integer, np.floating))
 
 

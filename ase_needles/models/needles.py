@@ -455,11 +455,9 @@ def needle_gas(n, density=None, *, side=None, length=1.0, mass=1.0, k=6.0,
     require_nonnegative("rot_temperature", rot_temperature)
     rng = np.random.default_rng(seed)
     side = length * (n / density) ** (1.0 / 3.0) if side is None else float(side)
-    if not (side >= 3.0 * length * (1.0 - 1e-12) and math.isfinite(side)):
-        raise ValueError(
-            f"density {density!r} (side {side!r}) with n = {n}: the box side is "
-            f"{side / length:.4g} needle lengths, less than the 3 the engine needs; lower "
-            "the density or add needles")
+    if not math.isfinite(side):
+        raise ValueError(f"cell lengths of {n} needles of length {length!r} at density "
+                         f"{density!r} overflow (side {side!r})")
     inertia = mass * length**2 / (2.0 * k)
 
     positions = spatial_order(rng.uniform(0.0, side, size=(n, 3)), side, length)
@@ -478,4 +476,11 @@ def needle_gas(n, density=None, *, side=None, length=1.0, mass=1.0, k=6.0,
     atoms.set_array("angular_velocity", omega)
     atoms.set_array("length", np.full(n, float(length)))
     atoms.set_array("inertia", np.full(n, inertia))
+    # a box under 3 L (or over 1e5 L) is one the engine refuses: say so here, at the cause
+    try:
+        check_range(atoms, length * (1.0 - 1e-12))
+    except ValueError as err:
+        raise ValueError(f"{err}: {n} needles of length {length!r} at density "
+                         f"{density!r} (side {side!r}); change the density or the "
+                         "number of needles") from err
     return atoms

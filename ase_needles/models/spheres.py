@@ -332,6 +332,10 @@ def sphere_gas(n, packing_fraction, *, diameter=1.0, mass=1.0, temperature=1.0,
         raise ValueError(f"packing_fraction must be in (0, 0.45], got {packing_fraction}")
     rng = np.random.default_rng(seed)
     side = (n * math.pi * diameter**3 / (6.0 * packing_fraction)) ** (1.0 / 3.0)
+    if not (0.0 < side < math.inf):
+        # diameter**3 underflows below 1e-108 and overflows above 1e102
+        raise ValueError(f"packing_fraction {packing_fraction!r} and diameter {diameter!r}: "
+                         f"the box side {side!r} is not a finite positive number")
     cells = _fcc_cells(n, side)
     a = side / np.asarray(cells, dtype=float)
     basis = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
