@@ -458,7 +458,7 @@ def needle_gas(n, density=None, *, side=None, length=1.0, mass=1.0, k=6.0,
     if not math.isfinite(side):
         raise ValueError(f"cell lengths of {n} needles of length {length!r} at density "
                          f"{density!r} overflow (side {side!r})")
-    inertia = mass * length**2 / (2.0 * k)
+    inertia = mass * length * length / (2.0 * k)  # (** raises OverflowError; * gives inf)
 
     positions = spatial_order(rng.uniform(0.0, side, size=(n, 3)), side, length)
     axis = rng.normal(size=(n, 3))
@@ -478,7 +478,10 @@ def needle_gas(n, density=None, *, side=None, length=1.0, mass=1.0, k=6.0,
     atoms.set_array("inertia", np.full(n, inertia))
     # a box under 3 L (or over 1e5 L) is one the engine refuses: say so here, at the cause
     try:
+        # everything the engine checks (a box under 3 L, an inertia that overflows...),
+        # said here, at the cause
         check_range(atoms, length * (1.0 - 1e-12))
+        MODEL.validate(atoms)
     except ValueError as err:
         raise ValueError(f"{err}: {n} needles of length {length!r} at density "
                          f"{density!r} (side {side!r}); change the density or the "

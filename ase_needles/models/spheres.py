@@ -321,17 +321,17 @@ def sphere_gas(n, packing_fraction, *, diameter=1.0, mass=1.0, temperature=1.0,
         if rot_temperature is None:
             raise ValueError("inertia is given for spinning spheres: give rot_temperature too")
         common.require_positive("inertia", inertia)
-        if inertia > SHELL_INERTIA * mass * diameter**2 * (1.0 + 1e-12):
+        if inertia > SHELL_INERTIA * mass * diameter * diameter * (1.0 + 1e-12):
             raise ValueError(f"inertia must be at most m sigma^2 / 6 (a thin shell), got "
                              f"{inertia!r}")
-        if inertia < MIN_INERTIA * mass * diameter**2:
+        if inertia < MIN_INERTIA * mass * diameter * diameter:
             raise ValueError(f"inertia must be at least {MIN_INERTIA:g} m sigma^2 (a "
                              f"numerical limit), got {inertia!r}")
     packing_fraction = common.real("packing_fraction", packing_fraction, "a number in (0, 0.45]")
     if not 0.0 < packing_fraction <= 0.45:
         raise ValueError(f"packing_fraction must be in (0, 0.45], got {packing_fraction}")
     rng = np.random.default_rng(seed)
-    side = (n * math.pi * diameter**3 / (6.0 * packing_fraction)) ** (1.0 / 3.0)
+    side = (n * math.pi * diameter * diameter * diameter / (6.0 * packing_fraction)) ** (1.0 / 3.0)
     if not (0.0 < side < math.inf):
         # diameter**3 underflows below 1e-108 and overflows above 1e102
         raise ValueError(f"packing_fraction {packing_fraction!r} and diameter {diameter!r}: "
@@ -356,7 +356,8 @@ def sphere_gas(n, packing_fraction, *, diameter=1.0, mass=1.0, temperature=1.0,
     atoms.set_velocities(common.thermal_velocities(rng, n, mass, temperature))
     atoms.set_array("diameter", np.full(n, float(diameter)))
     if rot_temperature is not None:
-        inertia = BALL_INERTIA * mass * diameter**2 if inertia is None else float(inertia)
+        inertia = (BALL_INERTIA * mass * diameter * diameter if inertia is None
+                   else float(inertia))
         # T_rot = I <w^2>/3: the same draw as the velocities with I for m (no total to
         # remove: angular momentum about the centres is not conserved by rough collisions)
         w = rng.normal(size=(n, 3))
@@ -364,4 +365,10 @@ def sphere_gas(n, packing_fraction, *, diameter=1.0, mass=1.0, temperature=1.0,
         w *= math.sqrt(3.0 * n * rot_temperature / (inertia * e)) if e > 0 else 0.0
         atoms.set_array("angular_velocity", w)
         atoms.set_array("inertia", np.full(n, inertia))
+    try:
+        common.check_range(atoms, diameter * (1.0 - 1e-12))
+    except ValueError as err:
+        raise ValueError(f"{err}: {n} spheres of diameter {diameter!r} at packing_fraction "
+                         f"{packing_fraction!r}; add spheres or lower the packing "
+                         "fraction") from err
     return atoms
