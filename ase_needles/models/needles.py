@@ -54,6 +54,9 @@ Needles = namedtuple(
 ARRAYS = ("axis", "angular_velocity", "length", "inertia")
 #: radius of the cylinder drawn for a needle, as a fraction of its length
 DISPLAY_RADIUS = 0.02
+#: the largest k = m L^2 / (2 I) accepted (found by tests/test_fuzz.py: one needle at
+#: k = 1e203 sent a rough run's positions to inf)
+K_MAX = 1e12
 
 # ---------------------------------------------------------------------------------------
 # compiled hooks (inlined by engine.hooks)
@@ -269,6 +272,13 @@ class NeedleModel(ParticleModel):
         # k = m L^2 / (2 I) >= 2: no rod has more inertia than a dumbbell of its mass and
         # length
         k = masses * atoms.arrays["length"] ** 2 / (2.0 * atoms.arrays["inertia"])
+        i = first(~(k <= K_MAX))
+        if i is not None:
+            raise ValueError(
+                f"inertia must be at least m L^2 / (2 {K_MAX:g}) (k = m L^2 / (2 I) at most "
+                f"{K_MAX:g}, a numerical limit: a rough collision's impulse then turns the "
+                f"needle by k times its round-off); needle {i} has inertia = "
+                f"{float(atoms.arrays['inertia'][i])!r}, k = {float(k[i])!r}")
         i = first(k < 2.0 * (1.0 - 1e-12))
         if i is not None:
             raise ValueError(
@@ -447,8 +457,9 @@ def needle_gas(n, density=None, *, side=None, length=1.0, mass=1.0, k=6.0,
     require_positive("length", length)
     require_positive("mass", mass)
     k = real("k", k, "a number of at least 2")
-    if not (k >= 2.0 and math.isfinite(k)):
-        raise ValueError(f"k = m L^2/(2 I) must be finite and at least 2 (a dumbbell), got {k}")
+    if not (2.0 <= k <= K_MAX):
+        raise ValueError(f"k = m L^2/(2 I) must be at least 2 (a dumbbell) and at most "
+                         f"{K_MAX:g} (a numerical limit), got {k}")
     if rot_temperature is None:
         rot_temperature = temperature
     require_nonnegative("temperature", temperature)
@@ -483,7 +494,6 @@ def needle_gas(n, density=None, *, side=None, length=1.0, mass=1.0, k=6.0,
         check_range(atoms, length * (1.0 - 1e-12))
         MODEL.validate(atoms)
     except ValueError as err:
-        raise ValueError(f"{err}: {n} needles of length {length!r} at density "
-                         f"{density!r} (side {side!r}); change the density or the "
-                         "number of needles") from err
+        raise ValueError(f"{err}: {n} needles of length {length!r}, mass {mass!r} and k "
+                         f"{k!r} at density {density!r} (side {side!r})") from err
     return atoms
