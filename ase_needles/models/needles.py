@@ -38,6 +38,8 @@ from .common import (
     first,
     gas_atoms,
     kinetic_energy_with_spin,
+    real,
+    require_count,
     require_nonnegative,
     require_positive,
     spatial_order,
@@ -51,6 +53,9 @@ Needles = namedtuple(
 ARRAYS = ("axis", "angular_velocity", "length", "inertia")
 #: radius of the cylinder drawn for a needle, as a fraction of its length
 DISPLAY_RADIUS = 0.02
+#: the largest k = m L^2 / (2 I) accepted (found by tests/test_fuzz.py: one needle at
+#: k = 1e203 sent a rough run's positions to inf)
+K_MAX = 1e12
 
 # ---------------------------------------------------------------------------------------
 # compiled hooks (inlined by engine.hooks)
@@ -275,6 +280,13 @@ class NeedleModel(ParticleModel):
         # k = m L^2 / (2 I) >= 2: no rod has more inertia than a dumbbell of its mass and
         # length
         k = masses * atoms.arrays["length"] ** 2 / (2.0 * atoms.arrays["inertia"])
+        i = first(~(k <= K_MAX))
+        if i is not None:
+            raise ValueError(
+                f"inertia must be at least m L^2 / (2 {K_MAX:g}) (k = m L^2 / (2 I) at most "
+                f"{K_MAX:g}, a numerical limit: a rough collision's impulse then turns the "
+                f"needle by k times its round-off); needle {i} has inertia = "
+                f"{float(atoms.arrays['inertia'][i])!r}, k = {float(k[i])!r}")
         i = first(k < 2.0 * (1.0 - 1e-12))
         if i is not None:
             raise ValueError(
@@ -282,19 +294,23 @@ class NeedleModel(ParticleModel):
                 f"physical limit); needle {i} has inertia = "
                 f"{float(atoms.arrays['inertia'][i])!r}, k = {float(k[i])!r}")
         norm = np.linalg.norm(axis, axis=1)
-        i = first(np.abs(norm - 1.0) > ORTHONORMAL_TOLERANCE)
+        off = np.abs(norm - 1.0)
+        i = first(off > ORTHONORMAL_TOLERANCE)
         if i is not None:
             raise ValueError(f"axis must hold unit vectors (to {ORTHONORMAL_TOLERANCE:g}); "
-                             f"needle {i} has |axis| = {float(norm[i])!r}")
-        along = np.abs(np.sum(axis * omega, axis=1))
-        scale = np.linalg.norm(omega, axis=1)
+                             f"needle {i} has |axis| = {float(norm[i])!r}"
+                             + _rounding_hint(off.max()))
+        with np.errstate(over="ignore", invalid="ignore"):
+            along = np.abs(np.sum(axis * omega, axis=1))
+            scale = np.linalg.norm(omega, axis=1)
         i = first(along > ORTHONORMAL_TOLERANCE * scale)
         if i is not None:
             raise ValueError(
                 "angular_velocity must be perpendicular to axis (a thin rod has no spin "
                 f"about its own axis; tolerance {ORTHONORMAL_TOLERANCE:g} of "
                 f"|angular_velocity|); needle {i} has angular_velocity . axis = "
-                f"{float(along[i])!r}")
+                f"{float(along[i])!r}"
+                + _rounding_hint(float(np.max(along / np.where(scale > 0, scale, 1.0)))))
         check_range(atoms, atoms.arrays["length"].max())
 
     def reach(self, arrays):
@@ -350,6 +366,21 @@ class NeedleModel(ParticleModel):
         r = DISPLAY_RADIUS * length
         return [("orientation", needle_orientation(arrays["axis"])),
                 ("aspherical_shape", np.stack([r, r, length], axis=1))]
+
+
+#: off unit length (or perpendicular) by less than this looks like a file's rounding
+ROUNDING = 1e-6
+
+
+def _rounding_hint(worst):
+    """What to do about axes or angular velocities off by ``worst``, if that looks like
+    the rounding of a file written with few digits (ASE's writers keep 8)."""
+    if not worst < ROUNDING:
+        return ""
+    return (f"; every needle is within {ROUNDING:g}, which looks like numbers rounded by "
+            "a file written with few digits (ase.io.write keeps 8): renormalise "
+            "(axis /= |axis|, then remove the part of angular_velocity along it) or write "
+            "and read trajectories with ase_needles.io, which keeps all 17")
 
 
 def needle_orientation(axis):
@@ -423,7 +454,7 @@ def needle_gas(n, density=None, *, side=None, length=1.0, mass=1.0, k=6.0,
         momentum and angular velocities perpendicular to the axes, both rescaled so the
         instantaneous temperatures equal the requested ones exactly.
     """
-    require_positive("n", n)
+    n = require_count("n", n)
     if (density is None) == (side is None):
         raise ValueError(f"give one of density and side, got density={density!r}, "
                          f"side={side!r}")
@@ -433,15 +464,20 @@ def needle_gas(n, density=None, *, side=None, length=1.0, mass=1.0, k=6.0,
         require_positive("side", side)
     require_positive("length", length)
     require_positive("mass", mass)
-    if not (k >= 2.0 and math.isfinite(k)):
-        raise ValueError(f"k = m L^2/(2 I) must be finite and at least 2 (a dumbbell), got {k}")
+    k = real("k", k, "a number of at least 2")
+    if not (2.0 <= k <= K_MAX):
+        raise ValueError(f"k = m L^2/(2 I) must be at least 2 (a dumbbell) and at most "
+                         f"{K_MAX:g} (a numerical limit), got {k}")
     if rot_temperature is None:
         rot_temperature = temperature
     require_nonnegative("temperature", temperature)
     require_nonnegative("rot_temperature", rot_temperature)
     rng = np.random.default_rng(seed)
     side = length * (n / density) ** (1.0 / 3.0) if side is None else float(side)
-    inertia = mass * length**2 / (2.0 * k)
+    if not math.isfinite(side):
+        raise ValueError(f"cell lengths of {n} needles of length {length!r} at density "
+                         f"{density!r} overflow (side {side!r})")
+    inertia = mass * length * length / (2.0 * k)  # (** raises OverflowError; * gives inf)
 
     positions = spatial_order(rng.uniform(0.0, side, size=(n, 3)), side, length)
     axis = rng.normal(size=(n, 3))
@@ -459,4 +495,13 @@ def needle_gas(n, density=None, *, side=None, length=1.0, mass=1.0, k=6.0,
     atoms.set_array("angular_velocity", omega)
     atoms.set_array("length", np.full(n, float(length)))
     atoms.set_array("inertia", np.full(n, inertia))
+    # a box under 3 L (or over 1e5 L) is one the engine refuses: say so here, at the cause
+    try:
+        # everything the engine checks (a box under 3 L, an inertia that overflows...),
+        # said here, at the cause
+        check_range(atoms, length * (1.0 - 1e-12))
+        MODEL.validate(atoms)
+    except ValueError as err:
+        raise ValueError(f"{err}: {n} needles of length {length!r}, mass {mass!r} and k "
+                         f"{k!r} at density {density!r} (side {side!r})") from err
     return atoms

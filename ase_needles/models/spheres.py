@@ -36,6 +36,9 @@ SpinningSpheres = namedtuple(
 BALL_INERTIA = 0.1
 #: the largest inertia of a ball of mass m and diameter sigma (a thin shell, 2/3 m R^2)
 SHELL_INERTIA = 1.0 / 6.0
+#: the smallest inertia accepted, as a fraction of m sigma^2 (found by tests/test_fuzz.py:
+#: at 1e-40 a rough collision multiplied the energy by 1e42)
+MIN_INERTIA = 1e-12
 
 # ---------------------------------------------------------------------------------------
 # compiled hooks (inlined by engine.hooks); the same for both models except the spin
@@ -205,6 +208,14 @@ class SpinningSphereModel(SphereModel):
                 "inertia must be at most m sigma^2 / 6 (a thin spherical shell, the "
                 f"physical limit); sphere {i} has inertia = {float(inertia[i])!r}, "
                 f"m sigma^2 / 6 = {float(limit[i])!r}")
+        small = common.first(inertia < MIN_INERTIA * atoms.get_masses()
+                             * atoms.arrays["diameter"] ** 2)
+        if small is not None:
+            raise ValueError(
+                f"inertia must be at least {MIN_INERTIA:g} m sigma^2 (a numerical limit: "
+                "the round-off of a rough collision's normal impulse turns the sphere by "
+                "m sigma^2 / I times too much); sphere "
+                f"{small} has inertia = {float(inertia[small])!r}")
         common.check_range(atoms, atoms.arrays["diameter"].max())
         check_overlaps(atoms)
 
@@ -259,7 +270,9 @@ def check_overlaps(atoms, tolerance=1e-10):
         k = int(np.argmax(bad))
         i, j = pairs[k]
         raise ValueError(f"positions: spheres {i} and {j} overlap (distance "
-                         f"{float(dist[k])!r} < contact {float(contact[k])!r})")
+                         f"{float(dist[k])!r} < contact {float(contact[k])!r})"
+                         + common.outside_note(atoms.positions, box, i, "sphere")
+                         + common.outside_note(atoms.positions, box, j, "sphere"))
 
 
 # ---------------------------------------------------------------------------------------
@@ -298,7 +311,7 @@ def sphere_gas(n, packing_fraction, *, diameter=1.0, mass=1.0, temperature=1.0,
     seed : int or numpy.random.Generator, optional
         Random seed.
     """
-    common.require_positive("n", n)
+    n = common.require_count("n", n)
     common.require_positive("diameter", diameter)
     common.require_positive("mass", mass)
     common.require_nonnegative("temperature", temperature)
@@ -308,20 +321,29 @@ def sphere_gas(n, packing_fraction, *, diameter=1.0, mass=1.0, temperature=1.0,
         if rot_temperature is None:
             raise ValueError("inertia is given for spinning spheres: give rot_temperature too")
         common.require_positive("inertia", inertia)
-        if inertia > SHELL_INERTIA * mass * diameter**2 * (1.0 + 1e-12):
+        if inertia > SHELL_INERTIA * mass * diameter * diameter * (1.0 + 1e-12):
             raise ValueError(f"inertia must be at most m sigma^2 / 6 (a thin shell), got "
                              f"{inertia!r}")
+        if inertia < MIN_INERTIA * mass * diameter * diameter:
+            raise ValueError(f"inertia must be at least {MIN_INERTIA:g} m sigma^2 (a "
+                             f"numerical limit), got {inertia!r}")
+    packing_fraction = common.real("packing_fraction", packing_fraction, "a number in (0, 0.45]")
     if not 0.0 < packing_fraction <= 0.45:
         raise ValueError(f"packing_fraction must be in (0, 0.45], got {packing_fraction}")
     rng = np.random.default_rng(seed)
-    side = (n * math.pi * diameter**3 / (6.0 * packing_fraction)) ** (1.0 / 3.0)
+    side = (n * math.pi * diameter * diameter * diameter / (6.0 * packing_fraction)) ** (1.0 / 3.0)
+    if not (0.0 < side < math.inf):
+        # diameter**3 underflows below 1e-108 and overflows above 1e102
+        raise ValueError(f"packing_fraction {packing_fraction!r} and diameter {diameter!r}: "
+                         f"the box side {side!r} is not a finite positive number")
     positions = place(n, side, diameter, rng)
     atoms = common.gas_atoms(positions % side, side)
     atoms.set_masses(np.full(n, float(mass)))
     atoms.set_velocities(common.thermal_velocities(rng, n, mass, temperature))
     atoms.set_array("diameter", np.full(n, float(diameter)))
     if rot_temperature is not None:
-        inertia = BALL_INERTIA * mass * diameter**2 if inertia is None else float(inertia)
+        inertia = (BALL_INERTIA * mass * diameter * diameter if inertia is None
+                   else float(inertia))
         # T_rot = I <w^2>/3: the same draw as the velocities with I for m (no total to
         # remove: angular momentum about the centres is not conserved by rough collisions)
         w = rng.normal(size=(n, 3))
@@ -329,4 +351,10 @@ def sphere_gas(n, packing_fraction, *, diameter=1.0, mass=1.0, temperature=1.0,
         w *= math.sqrt(3.0 * n * rot_temperature / (inertia * e)) if e > 0 else 0.0
         atoms.set_array("angular_velocity", w)
         atoms.set_array("inertia", np.full(n, inertia))
+    try:
+        common.check_range(atoms, diameter * (1.0 - 1e-12))
+    except ValueError as err:
+        raise ValueError(f"{err}: {n} spheres of diameter {diameter!r} at packing_fraction "
+                         f"{packing_fraction!r}; add spheres or lower the packing "
+                         "fraction") from err
     return atoms
