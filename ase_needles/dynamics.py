@@ -35,7 +35,7 @@ from tqdm.auto import tqdm
 
 from . import engine as eng
 from . import laws
-from .errors import integer, real
+from .errors import InputTypeError, integer, real, type_name
 from .io import ExtxyzWriter
 from .models import detect
 
@@ -103,7 +103,11 @@ def _check_trajectory(trajectory):
             "analysed from it; give a file name ending in .extxyz instead")
     if hasattr(trajectory, "write"):
         return  # any other open writer: the caller's choice
-    name = os.fspath(trajectory)
+    try:
+        name = os.fspath(trajectory)
+    except TypeError:
+        raise InputTypeError(f"trajectory must be a file name (ending in .extxyz or .xyz) "
+                             f"or an open writer, got {type_name(trajectory)}") from None
     suffix = os.path.splitext(name)[1].lower()
     if suffix in EXTXYZ_SUFFIXES:
         return

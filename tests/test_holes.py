@@ -251,3 +251,9 @@ def test_rough_spheres_heating_within_one_sample_keep_contact():
                               progress=False)
     dyn.run_until(1e200, collisions=300)
     scene_kind(atoms)
+
+
+def test_trajectory_of_the_wrong_type_is_a_type_error():
+    atoms = needle_gas(50, 0.5, seed=1)
+    with pytest.raises(InputTypeError, match="trajectory must be a file name"):
+        EventDrivenDynamics(atoms, 0.5, restitution=0.8, trajectory=5, progress=False)
