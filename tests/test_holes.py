@@ -257,3 +257,10 @@ def test_trajectory_of_the_wrong_type_is_a_type_error():
     atoms = needle_gas(50, 0.5, seed=1)
     with pytest.raises(InputTypeError, match="trajectory must be a file name"):
         EventDrivenDynamics(atoms, 0.5, restitution=0.8, trajectory=5, progress=False)
+
+
+def test_needle_gas_far_too_dilute_is_refused_by_name():
+    # found by the fuzz suite at three times its trials: the cell key of the spatial
+    # order overflowed an int64 (OverflowError) before the box was checked
+    with pytest.raises(ValueError, match="density 1e-156"):
+        needle_gas(20, 1e-156)

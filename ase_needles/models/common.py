@@ -243,7 +243,9 @@ def spatial_order(positions, side, cell):
     Particles are labelled arbitrarily in a random gas; giving neighbours nearby labels
     keeps their data close in memory, which the event engine's cell searches reward.
     """
-    nc = max(1, int(side / cell))
+    # at most 2^20 cells a side, so that the key fits an int64 (a dilute box of
+    # 1e52 cells a side overflowed it; found by the fuzz suite)
+    nc = max(1, int(min(side / cell, 2.0**20)))
     c = np.minimum((positions / (side / nc)).astype(np.int64), nc - 1)
     key = (c[:, 2] * nc + c[:, 1]) * nc + c[:, 0]
     return positions[np.argsort(key, kind="stable")]
