@@ -3,18 +3,18 @@
 The file format (writing, indexing, parsing) is ``ase_needles.extxyz``; this module is
 its MDAnalysis side.
 
-Importing this module (``import ase_needles`` does) registers, through MDAnalysis's
-reader and parser metaclasses,
+Importing this module registers, through MDAnalysis's reader and parser metaclasses,
 
 - ``ExtxyzReader`` (format ``"EXTXYZ"``): the coordinate reader, and
 - ``ExtxyzParser`` (format ``"EXTXYZ"``): the topology parser,
 
-so that, after ``import ase_needles.mda``,
+which ``import ase_needles`` arranges for the moment MDAnalysis is imported
+(``ase_needles._hooks``; either order works), so that
 
 .. code-block:: python
 
     import MDAnalysis as mda
-    import ase_needles.mda
+    import ase_needles  # registers this module once MDAnalysis is imported
 
     u = mda.Universe("run.extxyz")          # chosen by the ".extxyz" extension
     u = mda.Universe("run.xyz", format="EXTXYZ")   # any other name: force it

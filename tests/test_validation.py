@@ -27,7 +27,7 @@ def needles():
 
 @pytest.fixture
 def spheres():
-    atoms = sphere_gas(32, 0.2, seed=0)  # 32 = 4 * 2^3: a full fcc lattice to start from
+    atoms = sphere_gas(32, 0.2, seed=0)
     assert scene_kind(atoms) == "spheres"
     return atoms
 
