@@ -29,9 +29,10 @@ from ._hooks import after_import
 
 PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))
 #: the sources compiled code is built from: folders and files of the package. Nothing
-#: under them imports the package's other modules (``tests/test_cache.py`` checks), so
-#: compiled code cannot depend on those.
-COMPILED = ("engine", "models", "laws.py", "trig.py", "vec.py")
+#: under them imports the package's other modules (``tests/test_packaging.py`` checks),
+#: so compiled code cannot depend on those. ``errors.py`` holds no compiled code, but the
+#: models import it.
+COMPILED = ("engine", "models", "errors.py", "laws.py", "trig.py", "vec.py")
 
 
 def compiled_sources():
