@@ -151,7 +151,9 @@ def test_killed_at_20_random_moments_resumes_every_time(tmp_path, reference):
 def test_unopenable_trajectory_fails_before_the_run(tmp_path):
     """A trajectory in a directory that does not exist, or naming a directory: an
     OSError from the constructor, nothing run."""
-    for path in (tmp_path / "missing" / "run.extxyz", tmp_path):
+    folder = tmp_path / "folder.extxyz"
+    folder.mkdir()
+    for path in (tmp_path / "missing" / "run.extxyz", folder):
         atoms = _scene()
         before = atoms.positions.copy()
         with pytest.raises(OSError):
@@ -159,15 +161,17 @@ def test_unopenable_trajectory_fails_before_the_run(tmp_path):
         np.testing.assert_array_equal(atoms.positions, before)
 
 
-def test_full_device_fails_at_the_first_frame():
+def test_full_device_fails_at_the_first_frame(tmp_path):
     """/dev/full takes no byte: the first frame (the initial state, written before any
     event) fails with ENOSPC, and atoms still hold the initial state."""
     if not os.path.exists("/dev/full"):
         pytest.skip("no /dev/full here")
+    # a name the dynamics accepts (an extended-XYZ suffix) for the full device
+    full = tmp_path / "full.extxyz"
+    full.symlink_to("/dev/full")
     atoms = _scene()
     before = atoms.positions.copy()
-    dyn = EventDrivenDynamics(atoms, DT, restitution=0.9, trajectory="/dev/full",
-                              progress=False)
+    dyn = EventDrivenDynamics(atoms, DT, restitution=0.9, trajectory=full, progress=False)
     with pytest.raises(OSError) as info:
         dyn.run(5)
     assert info.value.errno == errno.ENOSPC

@@ -32,6 +32,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, Phase, given, note, settings
 from hypothesis import strategies as st
+from numba.core import event as numba_event
 
 from ase_needles import EventDrivenDynamics, laws, needle_gas, scene_kind, sphere_gas
 from ase_needles.dynamics import LongSampleWarning
@@ -102,6 +103,11 @@ class _Timer:
 
         self.old = signal.signal(signal.SIGALRM, expire)
         signal.setitimer(signal.ITIMER_REAL, HANG_SECONDS)
+        # numba compiling a specialisation the warm-up did not make (in a clean checkout)
+        # is not the trial's time: measured by numba's own compile events
+        self.compiling = numba_event.install_listener("numba:compile",
+                                                      numba_event.TimingListener())
+        self.compile_timer = self.compiling.__enter__()
         self.start = time.perf_counter()
         return self
 
@@ -109,6 +115,9 @@ class _Timer:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, self.old)
         self.elapsed = time.perf_counter() - self.start
+        self.compiling.__exit__(None, None, None)
+        if self.compile_timer.done:
+            self.elapsed -= self.compile_timer.duration
         if exc[0] is None or issubclass(exc[0], (ValueError, RuntimeError, Warning)):
             assert self.elapsed < self.seconds, (
                 f"took {self.elapsed:.3g} s, over the bound of {self.seconds} s")

@@ -399,7 +399,9 @@ def place(n, side, diameter, rng, sweeps=None):
     if sweeps is None:
         sweeps = equilibration_sweeps(phi)
     d0 = diameter * min(1.0, (RSA_FRACTION / phi) ** (1.0 / 3.0))
-    nc = max(1, int(side / diameter))
+    # no more cells than 64 per sphere (every packing fraction over 0.0082 keeps its
+    # diameter-wide cells): a dilute box would need memory for its volume
+    nc = max(1, int(min(side / diameter, (64.0 * n) ** (1.0 / 3.0))))
     if nc < 3:
         nc = 1
     pos = np.zeros((n, 3))
