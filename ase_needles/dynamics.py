@@ -463,7 +463,7 @@ class EventDrivenDynamics(MolecularDynamics):
         run if ``atoms`` changed since the last sample; call it after changing
         ``atoms`` outside those. The time, the collision count, the periodic images and
         the event statistics carry on. Its cost is that of building the engine: a
-        prediction per particle and the tree (measured in ``README.md``, "Callbacks").
+        prediction per particle and the tree (measured by ``benchmarks/bench_resync.py``).
         """
         self.model = self._scene_model(self.atoms)
         self._build_engine()
