@@ -264,3 +264,16 @@ def test_needle_gas_far_too_dilute_is_refused_by_name():
     # order overflowed an int64 (OverflowError) before the box was checked
     with pytest.raises(ValueError, match="density 1e-156"):
         needle_gas(20, 1e-156)
+
+
+@pytest.mark.parametrize("build,kwargs,names", [
+    (needle_gas, dict(n=20, density=0.5, temperature=1e308), ("temperature",)),
+    (needle_gas, dict(n=20, density=0.5, rot_temperature=5e-324), ("rot_temperature",)),
+    (sphere_gas, dict(n=20, packing_fraction=0.1, inertia=0.05, rot_temperature=1e308),
+     ("rot_temperature", "inertia")),
+])
+def test_builders_name_the_temperature_that_overflows(build, kwargs, names):
+    # found by the fuzz suite at twice its trials: the refusal named only the array
+    with pytest.raises(ValueError, match="beyond floating point") as info:
+        build(**kwargs)
+    assert all(name in str(info.value) for name in names)

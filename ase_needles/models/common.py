@@ -237,6 +237,19 @@ def thermal_velocities(rng, n, mass, temperature):
     return v
 
 
+def require_finite_draw(what, values, **scale):
+    """Refuse a random draw ``(n, 3)`` of a scene builder that left floating point,
+    naming the arguments ``scale`` that set its size (the state's own check would name
+    only the array): components that overflow, or particles whose squared speed
+    underflows (no energy or direction can then be computed from them)."""
+    square = np.sum(values * values, axis=1)
+    underflow = (square < np.finfo(np.float64).tiny) & np.any(values != 0.0, axis=1)
+    if not np.all(np.isfinite(values)) or np.any(underflow):
+        given = ", ".join(f"{name}={value!r}" for name, value in scale.items())
+        raise ValueError(f"{what} drawn at {given} are beyond floating point (overflow "
+                         "or underflow)")
+
+
 def spatial_order(positions, side, cell):
     """Positions sorted by the linked cell (of side about ``cell``) that holds them.
 

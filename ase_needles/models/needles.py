@@ -40,6 +40,7 @@ from .common import (
     kinetic_energy_with_spin,
     real,
     require_count,
+    require_finite_draw,
     require_nonnegative,
     require_positive,
     spatial_order,
@@ -487,6 +488,9 @@ def needle_gas(n, density=None, *, side=None, length=1.0, mass=1.0, k=6.0,
     omega = g - np.sum(g * axis, axis=1)[:, None] * axis
     e_rot = 0.5 * inertia * np.sum(omega**2)
     omega *= math.sqrt(rot_temperature * n / e_rot) if e_rot > 0 else 0.0
+    require_finite_draw("velocities", velocities, temperature=temperature, mass=mass)
+    require_finite_draw("angular velocities", omega, rot_temperature=rot_temperature,
+                        mass=mass, length=length, k=k)
 
     atoms = gas_atoms(positions, side)
     atoms.set_masses(np.full(n, float(mass)))

@@ -339,7 +339,9 @@ def sphere_gas(n, packing_fraction, *, diameter=1.0, mass=1.0, temperature=1.0,
     positions = place(n, side, diameter, rng)
     atoms = common.gas_atoms(positions % side, side)
     atoms.set_masses(np.full(n, float(mass)))
-    atoms.set_velocities(common.thermal_velocities(rng, n, mass, temperature))
+    velocities = common.thermal_velocities(rng, n, mass, temperature)
+    common.require_finite_draw("velocities", velocities, temperature=temperature, mass=mass)
+    atoms.set_velocities(velocities)
     atoms.set_array("diameter", np.full(n, float(diameter)))
     if rot_temperature is not None:
         inertia = (BALL_INERTIA * mass * diameter * diameter if inertia is None
@@ -349,6 +351,8 @@ def sphere_gas(n, packing_fraction, *, diameter=1.0, mass=1.0, temperature=1.0,
         w = rng.normal(size=(n, 3))
         e = np.sum(w**2)
         w *= math.sqrt(3.0 * n * rot_temperature / (inertia * e)) if e > 0 else 0.0
+        common.require_finite_draw("angular velocities", w,
+                                   rot_temperature=rot_temperature, inertia=inertia)
         atoms.set_array("angular_velocity", w)
         atoms.set_array("inertia", np.full(n, inertia))
     try:
