@@ -26,10 +26,6 @@ from test_extremes import assert_same_state
 from ase_needles import EventDrivenDynamics, io, needle_gas
 
 DT = 0.02
-#: the README's round-off of a resumed run: 5e-13 of the box after a collision per needle
-#: (measured over 40 random kill points: 6e-14 to 3.1e-13; the README said 5e-14, from
-#: one resume point and fewer collisions)
-RESUME_ROUND_OFF = 5e-13
 
 
 def _scene():
@@ -80,6 +76,11 @@ def _uninterrupted(samples, collisions):
     atoms = _scene()
     dyn = EventDrivenDynamics(atoms, DT, restitution=0.9, progress=False)
     dyn.run(samples)
+    # a resumed run starts a new engine from the frame: the event bookkeeping that the
+    # file does not hold (last partners and sides, predictions) is rebuilt, which
+    # changes the round-off; the uninterrupted run rebuilds its engine there too, so
+    # that the two runs must agree exactly
+    dyn.resync()
     dyn.run_until(collisions=collisions)
     return atoms
 
@@ -107,7 +108,7 @@ def _resume_and_compare(path):
           f"{dv / np.abs(ref.get_velocities()).max():.3g} of the largest")
     assert start.info["collisions"] == ref.info["collisions"] == target
     assert start.info["time"] == pytest.approx(ref.info["time"], rel=1e-12)
-    assert err <= RESUME_ROUND_OFF, f"resumed run off by {err:.3g} of the box"
+    assert err == 0.0 and dv == 0.0, f"resumed run off by {err:.3g} of the box"
     whole = read(path, index=":")  # the cut-off tail, if there was one, is gone
     assert len(whole) == k + 2
     assert [f.info["time"] for f in whole[:-1]] == pytest.approx(
@@ -120,8 +121,8 @@ def test_killed_at_20_random_moments_resumes_every_time(tmp_path, reference):
     """SIGKILL at 20 random moments of a run writing its trajectory (uniform over the
     first ~0.4 s of writing: between frames and inside them): every complete frame is
     the uninterrupted run's, bit for bit; the run resumes from the file (appending,
-    the truncated frame cut off) and after one collision per needle matches the
-    uninterrupted run at the same collision to RESUME_ROUND_OFF of the box."""
+    the truncated frame cut off) and after one collision per needle is bit for bit the
+    uninterrupted run with its engine rebuilt at the same frame."""
     rng = random.Random(18)
     worst, frames, cut = 0.0, [], 0
     for trial in range(20):
