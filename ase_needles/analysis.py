@@ -23,6 +23,14 @@ N`` of the whole scene, ``nan`` when frames do not carry ``collisions``) give th
 abscissae. Velocities are taken in double precision from the frames' ``momenta`` and
 ``masses`` where present (MDAnalysis keeps ``ts.velocities`` in single precision).
 
+Velocity statistics, time and pair correlations (``docs/statistics.md``; defined in
+``ase_needles.statistics`` and public here): ``VelocityDistribution`` (histograms against
+the Maxwellian, Sonine ``a2``, ``T_par / T_perp``, spin-velocity correlation),
+``MeanSquaredDisplacement`` and ``VelocityAutocorrelation`` (log-spaced lags, on a
+trajectory or live during a run through ``.live(atoms)``), ``PairCorrelation`` (``g(r)``
+of spheres, closest approach of needles), and for one frame ``sonine_a2`` and
+``anisotropy``.
+
 The array functions underneath (``grid_shape``, ``cell_indices``,
 ``hydrodynamic_fields``, ``flow_ratio``, ``density_second_moment``,
 ``order_parameter``, ``random_orientation_probability``) work on plain NumPy arrays.
@@ -568,3 +576,22 @@ class OrientationalOrder(_SceneAnalysis):
         self.results.counts[i] = np.histogram(q, bins=self.edges)[0]
         self.results.predicted[i] = len(q) * self.results.probability
         self.results.mean_Q[i] = float(np.mean(q)) if len(q) else np.nan
+
+
+# the velocity statistics, time and pair correlations live in their own module (they
+# subclass _SceneAnalysis, defined above) and are part of this one's public names
+from .statistics import (  # noqa: E402, F401
+    LiveCorrelation,
+    MeanSquaredDisplacement,
+    PairCorrelation,
+    SonineCoefficients,
+    VelocityAutocorrelation,
+    VelocityDistribution,
+    anisotropy,
+    excluded_volume,
+    parallel_perpendicular_temperatures,
+    segment_distances,
+    sonine_a2,
+    sonine_coefficient,
+    spin_velocity_correlation,
+)
