@@ -3,7 +3,8 @@
 Public API: the scene builders ``needle_gas`` and ``sphere_gas``, the ASE dynamics class
 ``EventDrivenDynamics``, trajectory I/O (``ase_needles.io``), the MDAnalysis reader of
 the trajectories (``ase_needles.mda``), observables and the hydrodynamic analysis
-(``ase_needles.analysis``), their figures (``ase_needles.plots``) and the kinetic theory
+(``ase_needles.analysis``, with the velocity statistics and correlations of
+``ase_needles.statistics``), their figures (``ase_needles.plots``) and the kinetic theory
 (``ase_needles.theory``).
 
 Importing the package loads none of them: each name is imported when it is first used
@@ -32,6 +33,7 @@ _LAZY = {
     "mda": (".mda", None),
     "plots": (".plots", None),
     "theory": (".theory", None),
+    "statistics": (".statistics", None),
 }
 
 __all__ = [*_LAZY, "__version__"]

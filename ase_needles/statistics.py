@@ -38,7 +38,7 @@ from .analysis import _SceneAnalysis
 VELOCITY_BINS = 50
 VELOCITY_RANGE = 5.0
 #: default lags per level of the multiple-tau scheme and the spacing factor between levels
-LAGS_PER_LEVEL = 16
+LAGS_PER_LEVEL = 8
 LEVEL_FACTOR = 2
 #: default number of bins of the pair correlation
 PAIR_BINS = 50
@@ -403,18 +403,41 @@ def _frame_in_memory(atomgroup):
     return None
 
 
+# Each channel keeps one flat vector per sample and reduces a pair of samples to one
+# dot product (BLAS, no temporaries: measured 6 us for 10^4 particles against 100 us
+# for the difference and its square): <|x_j - x_i|^2> = (S_i + S_j - 2 x_i . x_j) / N
+# with S = x . x of the positions taken from the first sample's (so the cancellation is
+# that of the displacement since the start, not of the box), and
+# (u_i . u_j)^2 = q_i . q_j with q = (ux^2, uy^2, uz^2, r2 ux uy, r2 ux uz, r2 uy uz).
+_ROOT2 = math.sqrt(2.0)
+#: dot products are taken in chunks this long: OpenBLAS runs a dot of more than 10^4
+#: elements on several threads, which on a loaded machine (the engine's own process,
+#: other runs) spin-wait: measured 166 ms per observer call instead of 10 ms
+DOT_CHUNK = 8192
+
+
+def _dot(a, b):
+    if len(a) <= DOT_CHUNK:
+        return float(np.dot(a, b))
+    return sum(float(np.dot(a[k:k + DOT_CHUNK], b[k:k + DOT_CHUNK]))
+               for k in range(0, len(a), DOT_CHUNK))
+
+
+def _quadrupole(u):
+    return np.concatenate([u * u, _ROOT2 * u[:, [0, 0, 1]] * u[:, [1, 2, 2]]],
+                          axis=1).ravel()
+
+
 def _pair_msd(a, b):
-    d = a - b
-    return float(np.einsum("ij,ij->", d, d)) / len(d)
+    return (a[1] + b[1] - 2.0 * _dot(a[0], b[0])) / a[2]
 
 
 def _pair_dot(a, b):
-    return float(np.einsum("ij,ij->", a, b)) / len(a)
+    return _dot(a[0], b[0]) / a[2]
 
 
 def _pair_p2(a, b):
-    c = np.einsum("ij,ij->i", a, b)
-    return 1.5 * float(np.dot(c, c)) / len(c) - 0.5
+    return 1.5 * _dot(a[0], b[0]) / a[2] - 0.5
 
 
 #: channel name -> (frame input, pair function)
@@ -436,8 +459,8 @@ class _MultipleTau:
     every origin on its level (spacing ``s``), the lags run ``0, 1, .., p - 1, p, p + 2,
     .., 2p - 2, 2p, 2p + 4, ...`` (``p - p/m`` per factor ``m``), and nothing is
     coarse-grained: every average is an exact mean over its pairs. Memory: at most
-    ``p`` samples per level, shared between levels; work per sample about
-    ``p m / (m - 1)`` pair evaluations. Each sample is also paired with the first.
+    ``p`` samples per level, shared between levels; work per sample on average
+    ``p (1 + 1/m)`` pair evaluations. Each sample is also paired with the first.
     """
 
     def __init__(self, channels, lags_per_level=LAGS_PER_LEVEL, level_factor=LEVEL_FACTOR):
@@ -449,7 +472,9 @@ class _MultipleTau:
                              f"({m}) and at least it, got {p}")
         self.channels = tuple(channels)
         self.p, self.m = p, m
-        self._functions = [(_CHANNELS[c][0], _CHANNELS[c][1]) for c in self.channels]
+        self._functions = [_CHANNELS[c][1] for c in self.channels]
+        self._inputs = [_CHANNELS[c][0] for c in self.channels]
+        self._reference = None
         self._levels = []
         self._first = None
         self._n = 0
@@ -457,10 +482,28 @@ class _MultipleTau:
         self.time, self.clock, self.from_start = [], [], []
 
     def _values(self, a, b):
-        return [f(a[name], b[name]) for name, f in self._functions]
+        return [f(x, y) for f, x, y in zip(self._functions, a, b, strict=True)]
+
+    def _prepare_frame(self, frame):
+        """Per channel: (flat vector, its square, particles), copies of the input."""
+        out = []
+        for name in self._inputs:
+            x = np.asarray(frame[name], dtype=np.float64)
+            n = len(x)
+            if name == "positions":
+                if self._reference is None:
+                    self._reference = x.copy()
+                x = (x - self._reference).ravel()
+            elif name == "axes":
+                x = _quadrupole(x)
+            else:
+                x = x.ravel().copy()
+            out.append((x, _dot(x, x), n))
+        return out
 
     def add(self, time, clock, frame):
         j = self._n
+        frame = self._prepare_frame(frame)
         entry = (j, float(time), float(clock), frame)
         if self._first is None:
             self._first = entry
@@ -515,6 +558,15 @@ class _MultipleTau:
         return results
 
 
+def _require_atoms(atoms):
+    from ase import Atoms
+
+    if not isinstance(atoms, Atoms):
+        raise TypeError(f"atoms must be the ase.Atoms the dynamics moves, got "
+                        f"{type(atoms).__name__}")
+    return atoms
+
+
 def _needs(channels):
     return {_CHANNELS[c][0] for c in channels}
 
@@ -543,8 +595,8 @@ class _TimeCorrelation(_SceneAnalysis):
         when the frames are ASE ``Atoms`` copies (``docs/statistics.md``). It only reads
         ``atoms``.
         """
-        return LiveCorrelation(atoms, cls._channels(set(atoms.arrays)), lags_per_level,
-                               level_factor)
+        return LiveCorrelation(atoms, cls._channels(set(_require_atoms(atoms).arrays)),
+                               lags_per_level, level_factor)
 
     def _prepare(self):
         super()._prepare()
@@ -679,7 +731,7 @@ class LiveCorrelation:
 
     def __init__(self, atoms, channels, lags_per_level=LAGS_PER_LEVEL,
                  level_factor=LEVEL_FACTOR):
-        self.atoms = atoms
+        self.atoms = _require_atoms(atoms)
         self._core = _MultipleTau(channels, lags_per_level, level_factor)
         self._needs = _needs(channels)
 

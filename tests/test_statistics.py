@@ -161,6 +161,7 @@ def test_velocity_distribution_of_maxwellian_against_its_expectation():
     s = sonine_a2(a)
     assert r.a2_translation[0] == s.translation and r.a2_rotation[0] == s.rotation
     assert abs(r.a2_translation[0]) < 4 * r.a2_translation_error[0]
+    assert abs(r.a2_rotation[0]) < 4 * r.a2_rotation_error[0]
     assert np.isnan(r.T_par[0]) and np.isfinite(r.spin_velocity[0])
     assert abs(r.spin_velocity[0]) < 0.05  # independent draws: O(1/sqrt(N))
 
@@ -306,6 +307,8 @@ def test_correlation_arguments_are_checked():
         MeanSquaredDisplacement([a], lags_per_level=7)
     with pytest.raises(ValueError, match="level_factor"):
         VelocityAutocorrelation.live(a, level_factor=1)
+    with pytest.raises(TypeError, match="ase.Atoms"):
+        MeanSquaredDisplacement.live([a])
 
 
 # ---------------------------------------------------------------------------------------
