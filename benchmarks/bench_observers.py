@@ -24,8 +24,9 @@ observers to without and the range of the rounds, the share of the run spent ins
 observers (timed directly: the ratio also holds the dynamics' check that a callback
 left ``atoms`` alone, and the machine's noise), and the engine's rate without observers.
 
-Run:  python benchmarks/bench_observers.py [--rounds 4] [--samples 20]
-                                            [--intervals 0.1,0.3,1] [--scenes needles,spheres]
+Run:  python benchmarks/bench_observers.py [--rounds 4] [--samples 20] [--control]
+          [--intervals 0.1,0.3,1,log] [--log-until 30] [--lags-per-level 8]
+          [--scenes needles,spheres]
 """
 
 import argparse
@@ -55,15 +56,16 @@ class Timed:
         self.seconds += time.process_time() - t0
 
 
-def one_run(start, restitution, timestep, samples, observe, prefill, log_until=None):
+def one_run(start, restitution, timestep, samples, observe, prefill, log_until=None,
+            lags_per_level=8):
     """CPU time of ``samples`` samples from a copy of ``start`` (or of ``run_log`` to
     ``log_until``, ten samples a decade); the observers' time; the collisions."""
     atoms = start.copy()
     dyn = EventDrivenDynamics(atoms, timestep, restitution=restitution, progress=False)
     observers = []
     if observe:
-        observers = [Timed(MeanSquaredDisplacement.live(atoms)),
-                     Timed(VelocityAutocorrelation.live(atoms))]
+        observers = [Timed(MeanSquaredDisplacement.live(atoms, lags_per_level)),
+                     Timed(VelocityAutocorrelation.live(atoms, lags_per_level))]
         for obs in observers:
             for _ in range(prefill):
                 obs.observer()
@@ -96,6 +98,7 @@ def main():
     ap.add_argument("--prefill", type=int, default=256)
     ap.add_argument("--intervals", default="0.1,0.3,1,log")
     ap.add_argument("--log-until", type=float, default=30.0)
+    ap.add_argument("--lags-per-level", type=int, default=8)
     ap.add_argument("--scenes", default="needles,spheres")
     ap.add_argument("--control", action="store_true",
                     help="also time the run without observers against itself")
@@ -103,7 +106,8 @@ def main():
     intervals = args.intervals.split(",")
     variants = [(False, True)] + ([(False, False)] if args.control else [])
     print(f"{'scene':8s} {'interval/tau':>16s} {'coll/N/sample':>13s} {'ratio':>7s} "
-          f"{'rounds min-max':>15s} {'in observers':>12s} {'checks':>7s} {'coll/s':>9s}"
+          f"{'rounds min-max':>15s} {'in observers':>12s} {'checks':>7s} {'ms/call':>7s} "
+          f"{'coll/s':>9s}"
           "  (CPU time)")
     for name in args.scenes.split(","):
         build, restitution = SCENES[name]
@@ -116,6 +120,7 @@ def main():
         for interval, (a_observes, b_observes) in (
                 (i, v) for i in intervals for v in variants):
             ratios, shares, check_shares, rates, per_sample = [], [], [], [], []
+            per_call = []
             for r in range(args.rounds):
                 order = ((0, a_observes), (1, b_observes))
                 order = order if r % 2 == 0 else order[::-1]
@@ -124,16 +129,19 @@ def main():
                     if interval == "log":
                         result[side] = one_run(start, restitution, 0.01 * tau, None,
                                                observe, args.prefill,
-                                               log_until=args.log_until * tau)
+                                               log_until=args.log_until * tau,
+                                               lags_per_level=args.lags_per_level)
                     else:
                         result[side] = one_run(start, restitution, float(interval) * tau,
-                                               args.samples, observe, args.prefill)
+                                               args.samples, observe, args.prefill,
+                                               lags_per_level=args.lags_per_level)
                 (cpu_a, _, coll, samples, _), (cpu_b, inside, coll_b, _, checks) = (
                     result[0], result[1])
                 assert coll == coll_b, "the observers changed the run"
                 ratios.append(cpu_b / cpu_a)
                 shares.append(inside / cpu_b)
                 check_shares.append(checks / cpu_b)
+                per_call.append(inside / (samples + 1))
                 rates.append(coll / cpu_a)
                 per_sample.append(2.0 * coll / n / samples)
             label = f"log {args.log_until:g}" if interval == "log" else interval
@@ -143,6 +151,7 @@ def main():
                   f"{min(ratios):7.3f}-{max(ratios):<7.3f} "
                   f"{100 * statistics.median(shares):11.1f}% "
                   f"{100 * statistics.median(check_shares):6.2f}% "
+                  f"{1e3 * statistics.median(per_call):7.2f} "
                   f"{statistics.median(rates):9.3g}", flush=True)
 
 

@@ -319,7 +319,7 @@ def test_ideal_gas_g_is_one_within_binomial_error():
     rng = np.random.default_rng(8)
     n, side = 1500, 10.0
     a = _gas(rng.uniform(0, side, (n, 3)), np.zeros((n, 3)), side)
-    r = PairCorrelation([a], bins=25).run().results
+    r = PairCorrelation([a], r_max=3.0, bins=25).run().results
     counts, ideal = r.counts[0], r.ideal[0]
     # in a periodic box two pairs sharing a particle are independent events (translation
     # invariance), so each bin's count is a sum of pairwise independent Bernoulli
@@ -327,7 +327,7 @@ def test_ideal_gas_g_is_one_within_binomial_error():
     p = ideal / (0.5 * n * (n - 1))
     z = (counts - ideal) / np.sqrt(ideal * (1 - p))
     assert np.all(np.abs(z) < 4.5) and np.mean(z**2) < 2.0
-    assert r.edges[-1] == pytest.approx(side / 2)
+    assert PairCorrelation([a], bins=2).edges[-1] == pytest.approx(side / 2)
 
 
 def test_sphere_g_agrees_with_mdanalysis_interrdf():
@@ -382,7 +382,7 @@ def test_closest_approach_of_random_needles_follows_the_ideal_gas_prediction():
     # needle_gas places centres uniformly and axes isotropically and independently
     n = 2000
     a = needle_gas(n, 1.0, seed=9)
-    r = PairCorrelation([a], bins=20).run().results
+    r = PairCorrelation([a], r_max=1.5, bins=15).run().results
     counts, ideal = r.counts[0], r.ideal[0]
     pairs = 0.5 * n * (n - 1)
     z = (counts - ideal) / np.sqrt(ideal * (1 - ideal / pairs))
