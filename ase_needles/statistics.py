@@ -404,15 +404,15 @@ def _frame_in_memory(atomgroup):
 
 
 # Each channel keeps one flat vector per sample and reduces a pair of samples to one
-# dot product (BLAS, no temporaries: measured 6 us for 10^4 particles against 100 us
-# for the difference and its square): <|x_j - x_i|^2> = (S_i + S_j - 2 x_i . x_j) / N
+# dot product (BLAS, no temporaries; forming the difference and its square took about
+# ten times as long): <|x_j - x_i|^2> = (S_i + S_j - 2 x_i . x_j) / N
 # with S = x . x of the positions taken from the first sample's (so the cancellation is
 # that of the displacement since the start, not of the box), and
 # (u_i . u_j)^2 = q_i . q_j with q = (ux^2, uy^2, uz^2, r2 ux uy, r2 ux uz, r2 uy uz).
 _ROOT2 = math.sqrt(2.0)
 #: dot products are taken in chunks this long: OpenBLAS runs a dot of more than 10^4
-#: elements on several threads, which on a loaded machine (the engine's own process,
-#: other runs) spin-wait: measured 166 ms per observer call instead of 10 ms
+#: elements on several threads, which on a loaded machine spin-wait (measured by
+#: ``benchmarks/bench_observers.py --dot-chunk``, ``docs/statistics.md``)
 DOT_CHUNK = 8192
 
 

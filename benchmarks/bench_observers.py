@@ -26,7 +26,7 @@ left ``atoms`` alone, and the machine's noise), and the engine's rate without ob
 
 Run:  python benchmarks/bench_observers.py [--rounds 4] [--samples 20] [--control]
           [--intervals 0.1,0.3,1,log] [--log-until 30] [--lags-per-level 8]
-          [--scenes needles,spheres]
+          [--scenes needles,spheres] [--dot-chunk 8192]
 """
 
 import argparse
@@ -99,10 +99,17 @@ def main():
     ap.add_argument("--intervals", default="0.1,0.3,1,log")
     ap.add_argument("--log-until", type=float, default=30.0)
     ap.add_argument("--lags-per-level", type=int, default=8)
+    ap.add_argument("--dot-chunk", type=int, default=None,
+                    help="the observers' dot-product chunk (statistics.DOT_CHUNK); a "
+                         "huge one lets OpenBLAS thread the whole dot")
     ap.add_argument("--scenes", default="needles,spheres")
     ap.add_argument("--control", action="store_true",
                     help="also time the run without observers against itself")
     args = ap.parse_args()
+    if args.dot_chunk is not None:
+        from ase_needles import statistics as stats
+
+        stats.DOT_CHUNK = args.dot_chunk
     intervals = args.intervals.split(",")
     variants = [(False, True)] + ([(False, False)] if args.control else [])
     print(f"{'scene':8s} {'interval/tau':>16s} {'coll/N/sample':>13s} {'ratio':>7s} "
