@@ -171,9 +171,13 @@ def test_velocity_distribution_of_needles_matches_one_frame_functions():
     r = VelocityDistribution([a, a.copy()]).run().results
     assert r.anisotropy[0] == pytest.approx(anisotropy(a), rel=1e-14)
     assert r.a2_rotation[1] == sonine_a2(a).rotation
-    # angular velocities are perpendicular to the axis: 2 components each
-    assert r.angular_components[0].sum() <= 2 * 300
-    assert r.angular_speeds_maxwell[0].sum() == pytest.approx(300, rel=1e-3)
+    # angular velocities are perpendicular to the axis, so their two components on the
+    # body basis carry all of |w|: the scaled speeds are |w| sqrt(I / T_rot), T_rot =
+    # <I w^2> / 2, histogrammed here independently
+    w, inertia = a.arrays["angular_velocity"], a.arrays["inertia"]
+    t_rot = np.mean(inertia * np.sum(w * w, axis=1)) / 2
+    speeds = np.linalg.norm(w, axis=1) * np.sqrt(inertia / t_rot)
+    assert np.array_equal(r.angular_speeds[0], np.histogram(speeds, r.speed_edges)[0])
     with pytest.raises(ValueError, match="bins"):
         VelocityDistribution([a], bins=0)
 
