@@ -67,6 +67,19 @@ def source_stamp():
     return tuple(stamp)
 
 
+def _own_stamp(py_file):
+    """The stamp of a compiled function's own file when it is not one of the ``COMPILED``
+    sources (e.g. ``boltzmann.py``, whose loops import the kernels): without it an edit of
+    that file alone would load its old compiled code. Empty for the ``COMPILED`` sources,
+    whose stamps are unchanged by this."""
+    path = os.path.abspath(py_file)
+    if path in compiled_sources():
+        return ()
+    with open(path, "rb") as f:
+        data = f.read()
+    return ((os.path.relpath(path, PACKAGE_DIR), len(data), zlib.crc32(data)),)
+
+
 def _in_package(py_file):
     try:
         return os.path.commonpath([os.path.abspath(py_file), PACKAGE_DIR]) == PACKAGE_DIR
@@ -91,12 +104,13 @@ def _install_locator():
         def __init__(self, py_func, py_file):
             self._lineno = py_func.__code__.co_firstlineno
             self._cache_path = os.path.join(os.path.dirname(py_file), "__pycache__")
+            self._own = _own_stamp(py_file)
 
         def get_cache_path(self):
             return self._cache_path
 
         def get_source_stamp(self):
-            return source_stamp()
+            return source_stamp() + self._own
 
         def get_disambiguator(self):
             return str(self._lineno)
