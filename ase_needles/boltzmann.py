@@ -41,7 +41,7 @@ from . import theory
 from .laws import is_rough, make_law, normal_restitution, tangential_restitution
 from .models import needle_kernels as nk
 from .models import sphere_kernels as sk
-from .vec import JIT, axpy, cross, dot, norm, row, scale, store, sub
+from .vec import JIT, axpy, dot, norm, row, scale, store, sub
 
 __all__ = ["DSMC", "DSMCResult", "dsmc", "needle_collision_rate", "sphere_collision_rate"]
 
@@ -312,6 +312,72 @@ def _run_spheres(vel, omega, mass, inertia, diameter, chi, law, rough, rng, dens
         else:
             bounds[0] = max(bounds[0], norm(v1), norm(v2))
     return t
+
+
+@njit(**JIT)
+def _needle_moments(vel, axis, omega, mass, inertia, length, law, rough, rng, samples,
+                    sums):
+    """Monte Carlo sums over random pairs and contacts of ``K``, ``K dE_tr``, ``K dE_rot``
+    and their squares (``sums``, 6 entries), ``K`` the needle kernel."""
+    n = vel.shape[0]
+    for _ in range(samples):
+        i, j = _pick_pair(rng, n)
+        v1, v2 = row(vel, i), row(vel, j)
+        w1, w2 = row(omega, i), row(omega, j)
+        u1, u2 = row(axis, i), row(axis, j)
+        li, lj = length[i], length[j]
+        s1 = (_uniform(rng) - 0.5) * li
+        s2 = (_uniform(rng) - 0.5) * lj
+        r12 = axpy(s2, u2, scale(-s1, u1))
+        m1, m2, in1, in2 = mass[i], mass[j], inertia[i], inertia[j]
+        nrm, s1, s2, rel, vn, eff = nk.contact_frame(r12, v1, v2, u1, u2, w1, w2, m1, m2,
+                                                     in1, in2)
+        kernel = li * lj * norm(nk.line_normal(u1, u2)) * abs(vn)
+        a1, a2, b1, b2, _, _ = _needle_rule(nrm, s1, s2, rel, vn, eff, v1, v2, u1, u2, w1,
+                                            w2, m1, m2, in1, in2, law, rough)
+        d_tr = 0.5 * (m1 * (dot(a1, a1) - dot(v1, v1)) + m2 * (dot(a2, a2) - dot(v2, v2)))
+        d_rot = 0.5 * (in1 * (dot(b1, b1) - dot(w1, w1)) + in2 * (dot(b2, b2) - dot(w2, w2)))
+        _accumulate(sums, kernel, d_tr, d_rot)
+
+
+@njit(**JIT, inline="always")
+def _accumulate(sums, kernel, d_tr, d_rot):
+    sums[0] += kernel
+    sums[1] += kernel * d_tr
+    sums[2] += kernel * d_rot
+    sums[3] += kernel * kernel
+    sums[4] += (kernel * d_tr) ** 2
+    sums[5] += (kernel * d_rot) ** 2
+
+
+@njit(**JIT)
+def _sphere_moments(vel, omega, mass, inertia, diameter, chi, law, rough, rng, samples,
+                    sums):
+    """``_needle_moments`` for spheres (``K = 2 pi sigma_ij^2 chi |g . n|``, ``n``
+    uniform, turned to the approaching side)."""
+    n = vel.shape[0]
+    for _ in range(samples):
+        i, j = _pick_pair(rng, n)
+        v1, v2 = row(vel, i), row(vel, j)
+        w1, w2 = row(omega, i), row(omega, j)
+        d12 = 0.5 * (diameter[i] + diameter[j])
+        z = 2.0 * _uniform(rng) - 1.0
+        phi = 2.0 * math.pi * _uniform(rng)
+        rxy = math.sqrt(max(0.0, 1.0 - z * z))
+        normal = (rxy * math.cos(phi), rxy * math.sin(phi), z)
+        c = dot(sub(v1, v2), normal)
+        if c > 0.0:
+            normal = scale(-1.0, normal)
+        kernel = 2.0 * math.pi * d12 * d12 * chi * abs(c)
+        m1, m2, in1, in2 = mass[i], mass[j], inertia[i], inertia[j]
+        a1, a2, b1, b2, _, _ = sphere_collision(v1, v2, w1, w2, m1, m2, in1, in2, diameter[i],
+                                                diameter[j], normal, law, rough)
+        d_tr = 0.5 * (m1 * (dot(a1, a1) - dot(v1, v1)) + m2 * (dot(a2, a2) - dot(v2, v2)))
+        d_rot = 0.0
+        if rough:
+            d_rot = 0.5 * (in1 * (dot(b1, b1) - dot(w1, w1))
+                           + in2 * (dot(b2, b2) - dot(w2, w2)))
+        _accumulate(sums, kernel, d_tr, d_rot)
 
 
 # ---------------------------------------------------------------------------------------
@@ -593,6 +659,54 @@ class DSMC:
             out["T_rot"] = float(np.mean(r2)) / 3.0 if self.spin else 0.0
             out["a2_rot"] = _sonine_a2(r2, 3) if self.spin else math.nan
             out["energy"] = 1.5 * (t_tr + out["T_rot"])
+        return out
+
+    def collision_moments(self, samples, seed=None):
+        """The collision integral's rates in the present state, by Monte Carlo.
+
+        Averages over random pairs of the present particles and contacts drawn as the DSMC
+        draws them (no majorant: every draw counts with its weight ``K``), so the state is
+        not changed: the collision frequency and the energy rates the Boltzmann (Enskog)
+        equation gives this very distribution. In a Gaussian state these are the
+        two-temperature theory's rates exactly (``theory.collision_frequency``,
+        ``energy_rates``, ``sphere_energy_rates``); in any other state (a late DSMC state,
+        or velocities copied from an event-driven run) they say what the closure leaves out.
+
+        Parameters
+        ----------
+        samples : int
+            Pairs drawn; the standard errors fall as ``samples**-1/2``.
+        seed : int, optional
+            Seed of the draws (independent of the run's own generator).
+
+        Returns
+        -------
+        dict
+            ``frequency`` (collisions per particle per unit time), ``dE_tr``, ``dE_rot``
+            (per particle per unit time, ``E_tr = 3/2 T_tr``; ``E_rot`` as in
+            ``DSMCResult.energy``), and their standard errors ``*_err``.
+        """
+        samples = int(samples)
+        if samples < 2:
+            raise ValueError(f"samples must be at least 2, got {samples}")
+        rng = np.random.SeedSequence(seed).generate_state(4, dtype=np.uint64)
+        if not rng.any():
+            rng[0] = 1
+        sums = np.zeros(6)
+        if self.model == "needles":
+            _needle_moments(self.vel, self.axes(), self.omega, self.mass, self.inertia,
+                            self.length, self.law, self.rough, rng, samples, sums)
+        else:
+            _sphere_moments(self.vel, self.omega, self.mass, self.inertia, self.size,
+                            self.chi, self.law, self.rough, rng, samples, sums)
+        out = {}
+        # frequency n <K>; energy rates per particle (n/2) <K dE_pair>
+        for name, k, factor in (("frequency", 0, 1.0), ("dE_tr", 1, 0.5), ("dE_rot", 2, 0.5)):
+            mean = sums[k] / samples
+            var = max(sums[k + 3] / samples - mean * mean, 0.0) * samples / (samples - 1)
+            scale_ = factor * self.number_density
+            out[name] = scale_ * mean
+            out[name + "_err"] = scale_ * math.sqrt(var / samples)
         return out
 
     def run(self, times, *, progress=False):

@@ -1,0 +1,102 @@
+"""Sonine coefficient a2 of smooth inelastic spheres in the homogeneous cooling state:
+event-driven simulation, DSMC, and van Noije & Ernst's first Sonine order.
+
+For each restitution ``e`` (default 0.5, 0.8, 0.9) and each seed, one scene
+``sphere_gas(N, phi)`` is run twice from the same velocities: by ``EventDrivenDynamics``
+and by ``boltzmann.DSMC`` (Enskog rate, the same law). ``a2 = 3/5 <v^4>/<v^2>^2 - 1`` is
+averaged over samples at collisions per particle ``--window`` (after the transient from
+the Gaussian start, before clustering: the flow ratio ``S`` and the cell density variance,
+each over its value for independent particles in the same cells, ``analysis.flow_ratio`` and
+``density_second_moment``, are printed for the event-driven run at the window's end).
+Error bars: standard error of the per-seed means over the seeds (independent runs).
+
+van Noije & Ernst, Granular Matter 1, 57 (1998), eq. for the first Sonine order in 3D:
+``a2 = 16 (1 - e)(1 - 2 e^2) / (81 - 17 e + 30 e^2 (1 - e))`` (re-derived in
+``docs/boltzmann.md``).
+
+Run:  python examples/sonine_a2_spheres.py [--n 20000] [--seeds 6] [--phi 0.05]
+"""
+
+import argparse
+import time
+
+import numpy as np
+
+from ase_needles import EventDrivenDynamics, sphere_gas
+from ase_needles.analysis import density_second_moment, flow_ratio, grid_shape, hydrodynamic_fields
+from ase_needles.boltzmann import DSMC, _sonine_a2
+
+
+def van_noije_ernst(e):
+    """First-Sonine-order ``a2`` of smooth inelastic hard spheres in 3D (HCS)."""
+    return 16.0 * (1.0 - e) * (1.0 - 2.0 * e * e) / (81.0 - 17.0 * e + 30.0 * e * e * (1.0 - e))
+
+
+def a2_of(mass, vel):
+    return _sonine_a2(mass * np.sum(vel**2, axis=1), 3)
+
+
+def event_driven(atoms, e, window):
+    dyn = EventDrivenDynamics(atoms, 1.0, restitution=e, progress=False)
+    out = []
+    for c in window:
+        dyn.run_until(collisions_per_particle=c)
+        out.append(a2_of(atoms.get_masses(), atoms.get_velocities()))
+    cells = grid_shape(atoms.cell.array, len(atoms))
+    fields = hydrodynamic_fields(atoms.positions, atoms.get_velocities(), atoms.get_masses(),
+                                 atoms.cell.array, cells)
+    ideal = (np.prod(cells) - 1) / len(atoms)
+    # both relative to an ideal gas of independent particles in the same cells: a flow
+    # ratio of about K/N and a density variance of (K - 1)/N come from counting noise alone
+    noise = np.prod(cells) / len(atoms)
+    return (np.mean(out), flow_ratio(fields) / noise,
+            density_second_moment(fields.count) / ideal)
+
+
+def boltzmann(atoms, e, window, seed):
+    gas = DSMC(atoms, restitution=e, seed=seed)
+    out = []
+    # DSMC runs in time; step in small slices until each collision count is reached
+    for c in window:
+        while gas.collisions_per_particle < c:
+            gas.advance(np.inf, max_candidates=len(atoms) // 4)
+        out.append(gas.observables()["a2_tr"])
+    return np.mean(out)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n", type=int, default=20000)
+    parser.add_argument("--seeds", type=int, default=6)
+    parser.add_argument("--phi", type=float, default=0.05)
+    parser.add_argument("--restitution", type=float, nargs="+", default=[0.5, 0.8, 0.9])
+    parser.add_argument("--window", type=float, nargs=2, default=[8.0, 20.0],
+                        help="collisions per particle: first and last sample")
+    args = parser.parse_args(argv)
+    window = np.arange(args.window[0], args.window[1] + 0.5, 1.0)
+    print(f"smooth spheres N = {args.n}, phi = {args.phi}, {args.seeds} seeds, a2 averaged "
+          f"over collisions per particle {window[0]:g}..{window[-1]:g}")
+    print(f"{'e':>5} {'van Noije-Ernst':>16} {'event-driven':>18} {'DSMC':>18} "
+          f"{'difference':>18} {'S/ideal':>9} {'var/ideal':>9} {'wall':>6}")
+    for e in args.restitution:
+        md, ds, flows, fluct = [], [], [], []
+        start = time.perf_counter()
+        for seed in range(1, args.seeds + 1):
+            atoms = sphere_gas(args.n, args.phi, seed=seed)
+            ds.append(boltzmann(atoms.copy(), e, window, seed))
+            a, s, f = event_driven(atoms, e, window)
+            md.append(a)
+            flows.append(s)
+            fluct.append(f)
+        wall = time.perf_counter() - start
+        md, ds = np.array(md), np.array(ds)
+        se = np.sqrt(len(md))
+        diff = md - ds
+        print(f"{e:5.2f} {van_noije_ernst(e):+16.4f} {md.mean():+10.4f} +-{md.std(ddof=1) / se:.4f}"
+              f" {ds.mean():+10.4f} +-{ds.std(ddof=1) / se:.4f}"
+              f" {diff.mean():+10.4f} +-{diff.std(ddof=1) / se:.4f}"
+              f" {np.mean(flows):9.4f} {np.mean(fluct):9.3f} {wall:6.0f}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
