@@ -3,8 +3,8 @@
 Public API: the scene builders ``needle_gas`` and ``sphere_gas``, the ASE dynamics class
 ``EventDrivenDynamics``, trajectory I/O (``ase_needles.io``), the MDAnalysis reader of
 the trajectories (``ase_needles.mda``), observables and the hydrodynamic analysis
-(``ase_needles.analysis``), their figures (``ase_needles.plots``) and the kinetic theory
-(``ase_needles.theory``).
+(``ase_needles.analysis``), their figures (``ase_needles.plots``), the kinetic theory
+(``ase_needles.theory``) and the homogeneous Boltzmann solver (``ase_needles.boltzmann``).
 
 Importing the package loads none of them: each name is imported when it is first used
 (``ase_needles.theory``, ``from ase_needles import needle_gas``), so that numba, SciPy and
@@ -28,6 +28,7 @@ _LAZY = {
     "sphere_gas": (".scene", "sphere_gas"),
     "scene_kind": (".scene", "scene_kind"),
     "analysis": (".analysis", None),
+    "boltzmann": (".boltzmann", None),
     "io": (".io", None),
     "mda": (".mda", None),
     "plots": (".plots", None),

@@ -17,7 +17,7 @@ error from their scatter: ``E/E0`` and its deviation from the theory, ``T_tr/T_r
 Wall time: about 10 s per seed of 10^4 needles on one core (2026-12-17), plus the
 compilation of the DSMC loop on a cold cache.
 
-Run:  python examples/dsmc_fig2.py [--seeds 4] [--n 10000] [--energy 7e-7]
+Run:  python examples/dsmc_fig2.py [--seeds 4] [--n 10000] [--energy 7e-7] [--event-driven]
 """
 
 import argparse
@@ -51,6 +51,9 @@ def main(argv=None):
     parser.add_argument("--seeds", type=int, default=4)
     parser.add_argument("--n", type=int, default=10000)
     parser.add_argument("--energy", type=float, default=7e-7)
+    parser.add_argument("--event-driven", action="store_true",
+                        help="also run EventDrivenDynamics from the same scenes (slower: "
+                             "about a minute per seed) and print it beside DSMC")
     args = parser.parse_args(argv)
 
     # the time at which the theory's energy reaches --energy
@@ -64,13 +67,28 @@ def main(argv=None):
     th_tr, th_rot, th_coll = theory_table(times)
     th_e = (1.5 * th_tr + th_rot) / 1.5
 
-    runs = []
+    runs, md = [], []
     start = time.perf_counter()
     for seed in range(1, args.seeds + 1):
         gas = needle_gas(args.n, DENSITY, k=K, temperature=1.0, rot_temperature=0.0,
                          seed=seed)
         runs.append(dsmc(gas, times, restitution=RESTITUTION, seed=seed, progress=True))
     wall = time.perf_counter() - start
+    if args.event_driven:
+        from ase_needles import EventDrivenDynamics
+        from ase_needles.analysis import temperatures
+
+        for seed in range(1, args.seeds + 1):
+            gas = needle_gas(args.n, DENSITY, k=K, temperature=1.0, rot_temperature=0.0,
+                             seed=seed)
+            dyn = EventDrivenDynamics(gas, 1.0, restitution=RESTITUTION, progress=False)
+            rows = []
+            for tj in times:
+                dyn.run_until(time=tj)
+                t_tr, t_rot = temperatures(gas)
+                rows.append((1.5 * t_tr + t_rot, t_tr / t_rot, dyn.collisions_per_particle))
+            md.append(rows)
+            print(f"event-driven seed {seed} done", flush=True)
     coll = sum(r.collisions_per_particle[-1] for r in runs) * args.n / 2
 
     def stat(name):
@@ -99,6 +117,22 @@ def main(argv=None):
               f"{c[j]:9.2f} +-{c_err[j]:5.2f} {th_coll[j]:8.2f} {c[j] / th_coll[j] - 1:+7.2%} "
               f"{aniso[j]:10.4f} {a2t[j]:+7.4f} {a2r[j]:+7.4f}")
     print(f"asymptotic T_tr/T_rot (theory): {theory.asymptotic_ratio(RESTITUTION, K):.4f}")
+    if md:
+        md = np.array(md)  # seed, time, (E, ratio, coll)
+        se = np.sqrt(len(md))
+        dev_md = md[:, :, 0] / 1.5 / th_e - 1
+        dev_ds = np.array([r.energy / 1.5 for r in runs]) / th_e - 1
+        print(f"\nevent-driven, the same {args.seeds} scenes: energy against the theory, "
+              "and against DSMC (seed-paired)")
+        print(f"{'time':>9} {'ED/theory-1':>16} {'DSMC/theory-1':>16} {'ED-DSMC':>16} "
+              f"{'Ttr/Trot ED':>16} {'coll/N ED':>10} {'ED/theory-1':>11}")
+        for j, tj in enumerate(times):
+            diff = dev_md[:, j] - dev_ds[:, j]
+            print(f"{tj:9.4g} {dev_md[:, j].mean():+8.2%} +-{dev_md[:, j].std(ddof=1) / se:.2%}"
+                  f" {dev_ds[:, j].mean():+8.2%} +-{dev_ds[:, j].std(ddof=1) / se:.2%}"
+                  f" {diff.mean():+8.2%} +-{diff.std(ddof=1) / se:.2%}"
+                  f" {md[:, j, 1].mean():8.4f} +-{md[:, j, 1].std(ddof=1) / se:.4f}"
+                  f" {md[:, j, 2].mean():10.2f} {md[:, j, 2].mean() / th_coll[j] - 1:+11.2%}")
 
 
 if __name__ == "__main__":

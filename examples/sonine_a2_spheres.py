@@ -14,7 +14,14 @@ van Noije & Ernst, Granular Matter 1, 57 (1998), eq. for the first Sonine order 
 ``a2 = 16 (1 - e)(1 - 2 e^2) / (81 - 17 e + 30 e^2 (1 - e))`` (re-derived in
 ``docs/boltzmann.md``).
 
-Run:  python examples/sonine_a2_spheres.py [--n 20000] [--seeds 6] [--phi 0.05]
+The defaults make the table of ``docs/boltzmann.md`` (``phi = 0.01``, 10^4 spheres, 16
+seeds, samples at 6..16 collisions per particle: about 2 minutes per ``e`` on one core);
+``--phi 0.05`` and ``--phi 0.15`` its density trend. ``--check-formula`` instead checks the
+first-order formula by a Monte Carlo evaluation of the linearised Sonine condition
+(plain NumPy, independent of the package; about a minute).
+
+Run:  python examples/sonine_a2_spheres.py [--n 10000] [--seeds 16] [--phi 0.01]
+                                           [--restitution 0.5 0.8 0.9] [--check-formula]
 """
 
 import argparse
@@ -30,6 +37,39 @@ from ase_needles.boltzmann import DSMC, _sonine_a2
 def van_noije_ernst(e):
     """First-Sonine-order ``a2`` of smooth inelastic hard spheres in 3D (HCS)."""
     return 16.0 * (1.0 - e) * (1.0 - 2.0 * e * e) / (81.0 - 17.0 * e + 30.0 * e * e * (1.0 - e))
+
+
+def linear_sonine_a2(e, samples=20_000_000, seed=1, chunk=1_000_000):
+    """First-Sonine ``a2`` from Monte Carlo collision moments (3D, smooth rule in NumPy).
+
+    With ``f = phi_M (1 + a2 S2(c^2))`` (``c`` in units of ``sqrt(2T/m)``,
+    ``S2(x) = x^2/2 - 5x/2 + 15/8``) the rates ``M_p`` of ``<c1^p + c2^p>`` are linear in
+    ``a2``, ``M_p = m_p0 + a2 m_p1``; the scaled state is stationary when ``M4/<c^4> =
+    2 M2/<c^2>``, which to first order gives ``a2 = (5 m20 - m40)/(m41 - 5 (m20 + m21))``.
+    The four ``m`` are averages over two Maxwellian velocities and a uniform unit ``n`` of
+    ``|g . n|`` times the change of ``c^p`` (times ``S2(c1^2) + S2(c2^2)`` for ``m_p1``).
+    Also returns ``m21/m20``, exactly 3/16.
+    """
+    rng = np.random.default_rng(seed)
+    acc = np.zeros(4)
+    rounds = samples // chunk
+    for _ in range(rounds):
+        c1 = rng.normal(scale=np.sqrt(0.5), size=(chunk, 3))
+        c2 = rng.normal(scale=np.sqrt(0.5), size=(chunk, 3))
+        n = rng.normal(size=(chunk, 3))
+        n /= np.linalg.norm(n, axis=1)[:, None]
+        gn = np.sum((c1 - c2) * n, axis=1)
+        kick = -(1.0 + e) / 2.0 * gn
+        x1, x2 = np.sum(c1**2, axis=1), np.sum(c2**2, axis=1)
+        y1 = np.sum((c1 + kick[:, None] * n) ** 2, axis=1)
+        y2 = np.sum((c2 - kick[:, None] * n) ** 2, axis=1)
+        weight = sum(x * x / 2 - 2.5 * x + 15 / 8 for x in (x1, x2))
+        d2, d4 = y1 + y2 - x1 - x2, y1**2 + y2**2 - x1**2 - x2**2
+        k = np.abs(gn)
+        acc += [np.mean(k * d2), np.mean(k * d2 * weight), np.mean(k * d4),
+                np.mean(k * d4 * weight)]
+    m20, m21, m40, m41 = acc / rounds
+    return (5 * m20 - m40) / (m41 - 5 * (m20 + m21)), m21 / m20
 
 
 def a2_of(mass, vel):
@@ -66,13 +106,20 @@ def boltzmann(atoms, e, window, seed):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--n", type=int, default=20000)
-    parser.add_argument("--seeds", type=int, default=6)
-    parser.add_argument("--phi", type=float, default=0.05)
+    parser.add_argument("--n", type=int, default=10000)
+    parser.add_argument("--seeds", type=int, default=16)
+    parser.add_argument("--phi", type=float, default=0.01)
+    parser.add_argument("--check-formula", action="store_true")
     parser.add_argument("--restitution", type=float, nargs="+", default=[0.5, 0.8, 0.9])
-    parser.add_argument("--window", type=float, nargs=2, default=[8.0, 20.0],
+    parser.add_argument("--window", type=float, nargs=2, default=[6.0, 16.0],
                         help="collisions per particle: first and last sample")
     args = parser.parse_args(argv)
+    if args.check_formula:
+        for e in args.restitution:
+            a2, ratio = linear_sonine_a2(e)
+            print(f"e = {e}: linearised Sonine condition by Monte Carlo a2 = {a2:+.4f}, "
+                  f"formula {van_noije_ernst(e):+.4f} (m21/m20 = {ratio:.4f}, exact 0.1875)")
+        return
     window = np.arange(args.window[0], args.window[1] + 0.5, 1.0)
     print(f"smooth spheres N = {args.n}, phi = {args.phi}, {args.seeds} seeds, a2 averaged "
           f"over collisions per particle {window[0]:g}..{window[-1]:g}")

@@ -1,0 +1,104 @@
+"""Where the Fig. 2 gap comes from: the collision integral of the simulated velocities.
+
+The event-driven run of the paper's Fig. 2 scene (``N = 10^4`` smooth needles,
+``n L^3 = 10000/24^3``, ``e = 0.8``, ``k = 6``, ``T_rot(0) = 0``) is stopped at a few times.
+There, over a window of one collision per needle, three rates are compared:
+
+- ``theory``: ``theory.collision_frequency`` and ``dissipation_rate`` at the state's
+  ``T_tr`` and ``T_rot`` (isotropic Gaussian closure);
+- ``Boltzmann``: the same rates of the Boltzmann collision integral evaluated on the
+  simulated velocities, axes and angular velocities themselves
+  (``boltzmann.DSMC.collision_moments``): the one-particle distribution as it is, but no
+  correlations between the colliding partners;
+- ``simulation``: what the event-driven run does over the window (collisions counted and
+  energy lost).
+
+``Boltzmann/theory - 1`` is the part of the gap the closure leaves out (the distribution's
+shape: ``T_par/T_perp``, ``a2``); ``simulation/Boltzmann - 1`` is correlations (thin needles
+have no excluded volume). Each rate is the mean of its value at the window's two ends.
+
+Run:  python examples/collision_integral_fig2.py [--n 10000] [--seed 1] [--samples 2000000]
+                                              [--times 20 200 2000 20000] [--window 1]
+"""
+
+import argparse
+
+import numpy as np
+
+from ase_needles import EventDrivenDynamics, needle_gas, theory
+from ase_needles.analysis import temperatures
+from ase_needles.boltzmann import DSMC
+
+DENSITY = 10000 / 24.0**3
+RESTITUTION, K = 0.8, 6.0
+
+
+def rates(atoms, samples, seed):
+    t_tr, t_rot = temperatures(atoms)
+    gas = DSMC(atoms, restitution=RESTITUTION)
+    m = gas.collision_moments(samples, seed=seed)
+    u = atoms.arrays["axis"]
+    v = atoms.get_velocities()
+    t_par = float(np.mean(atoms.get_masses() * np.sum(v * u, axis=1) ** 2))
+    return dict(
+        T_tr=t_tr, T_rot=t_rot, aniso=t_par / (0.5 * (3 * t_tr - t_par)),
+        a2=gas.observables()["a2_tr"],
+        freq_b=m["frequency"], freq_b_err=m["frequency_err"],
+        loss_b=-(m["dE_tr"] + m["dE_rot"]),
+        loss_b_err=float(np.hypot(m["dE_tr_err"], m["dE_rot_err"])),
+        freq_th=theory.collision_frequency(t_tr, t_rot, k=K, density=DENSITY),
+        loss_th=-theory.dissipation_rate(t_tr, t_rot, restitution=RESTITUTION, k=K,
+                                         density=DENSITY))
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n", type=int, default=10000)
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--samples", type=int, default=2_000_000)
+    parser.add_argument("--times", type=float, nargs="+", default=[20, 200, 2000, 20000])
+    parser.add_argument("--window", type=float, default=1.0,
+                        help="collisions per needle in each window (default 1)")
+    args = parser.parse_args(argv)
+    atoms = needle_gas(args.n, DENSITY, k=K, temperature=1.0, rot_temperature=0.0,
+                       seed=args.seed)
+    dyn = EventDrivenDynamics(atoms, 1.0, restitution=RESTITUTION, progress=False)
+    print(f"Fig. 2 scene, N = {args.n}, seed {args.seed}; rates per needle, windows of "
+          f"{args.window:g} collisions per needle")
+    late = []
+    print(f"{'t':>7} {'E/E0':>9} {'Tpar/Tperp':>10} {'a2':>7} | {'freq: Boltz/th-1':>17} "
+          f"{'sim/Boltz-1':>12} | {'loss: Boltz/th-1':>17} {'sim/Boltz-1':>12}")
+    for t in args.times:
+        dyn.run_until(time=t)
+        a = rates(atoms.copy(), args.samples, 1)
+        e_a = 1.5 * a["T_tr"] + a["T_rot"]
+        c0, t0 = dyn.collisions, dyn.get_time()
+        dyn.run_until(collisions=c0 + int(args.window * args.n / 2))
+        b = rates(atoms.copy(), args.samples, 2)
+        e_b = 1.5 * b["T_tr"] + b["T_rot"]
+        span = dyn.get_time() - t0
+        freq_sim = 2.0 * (dyn.collisions - c0) / args.n / span
+        loss_sim = (e_a - e_b) / span
+        mean = {k: 0.5 * (a[k] + b[k]) for k in a}
+        # the rates scale as T^(1/2) and T^(3/2) over the window; the mean of the ends is
+        # within (relative change)^2 of the window's average
+        fb, lb = mean["freq_b"], mean["loss_b"]
+        print(f"{t:7.0f} {e_a / 1.5:9.3g} {mean['aniso']:10.4f} {mean['a2']:+7.4f} | "
+              f"{fb / mean['freq_th'] - 1:+8.2%} +-{mean['freq_b_err'] / fb:.2%} "
+              f"{freq_sim / fb - 1:+12.2%} | "
+              f"{lb / mean['loss_th'] - 1:+8.2%} +-{mean['loss_b_err'] / lb:.2%} "
+              f"{loss_sim / lb - 1:+12.2%}", flush=True)
+        if t >= 100:
+            late.append((fb / mean["freq_th"] - 1, freq_sim / fb - 1,
+                         lb / mean["loss_th"] - 1, loss_sim / lb - 1))
+    if len(late) > 1:
+        x = np.array(late)
+        m, se = x.mean(axis=0), x.std(axis=0, ddof=1) / np.sqrt(len(x))
+        print(f"mean over the {len(x)} windows from t = 100 (standard error of the mean): "
+              f"frequency Boltzmann/theory {m[0]:+.2%} +-{se[0]:.2%}, simulation/Boltzmann "
+              f"{m[1]:+.2%} +-{se[1]:.2%}; loss Boltzmann/theory {m[2]:+.2%} +-{se[2]:.2%}, "
+              f"simulation/Boltzmann {m[3]:+.2%} +-{se[3]:.2%}")
+
+
+if __name__ == "__main__":
+    main()
