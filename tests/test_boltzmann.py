@@ -302,3 +302,38 @@ def test_bad_input_names_the_field():
         DSMC(spheres, restitution=0.5, tangential_restitution=0.0)
     with pytest.raises(ValueError, match="atoms"):
         DSMC(gas[:1], restitution=0.5)
+
+
+def test_viscoelastic_law_comes_through():
+    """A law whose ``e`` depends on the impact speed: the normal relative velocity after
+    a sphere collision is ``-e(|V.n|) V.n`` with ``e`` from the NumPy
+    ``laws.viscoelastic_restitution``."""
+    from ase_needles.laws import Viscoelastic, viscoelastic_restitution
+
+    law = make_law(Viscoelastic(0.3))
+    rng = np.random.default_rng(8)
+    for _ in range(20):
+        n = unit(rng)
+        v1, v2 = rng.normal(size=3) * 2, rng.normal(size=3) * 2
+        if (v1 - v2) @ n > 0:
+            n = -n
+        out = sphere_collision(tuple(v1), tuple(v2), (0.0,) * 3, (0.0,) * 3, 1.0, 1.0, 1.0,
+                               1.0, 1.0, 1.0, tuple(n), law, False)
+        vn = (v1 - v2) @ n
+        after = (np.array(out[0]) - np.array(out[1])) @ n
+        assert after == pytest.approx(-viscoelastic_restitution(0.3, vn) * vn, rel=1e-12)
+    res = dsmc(sphere_gas(300, 0.1, seed=2), [0.0, 2.0], restitution=Viscoelastic(0.3),
+               seed=1)
+    assert res.energy[-1] < res.energy[0]
+    assert res.energy[0] - res.energy[-1] == pytest.approx(res.dissipated[-1], rel=1e-11)
+
+
+def test_numba_cache_is_stamped_with_this_module():
+    """``boltzmann.py`` is not one of ``_cache.COMPILED``, so its compiled loops carry its
+    own stamp too: an edit of it alone makes them stale (``_cache._own_stamp``)."""
+    from ase_needles import _cache, boltzmann
+    from ase_needles.models import needle_kernels
+
+    stamp = _cache._own_stamp(boltzmann.__file__)
+    assert len(stamp) == 1 and stamp[0][0] == "boltzmann.py"
+    assert _cache._own_stamp(needle_kernels.__file__) == ()
