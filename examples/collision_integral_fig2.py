@@ -15,10 +15,18 @@ There, over a window of one collision per needle, three rates are compared:
 
 ``Boltzmann/theory - 1`` is the part of the gap the closure leaves out (the distribution's
 shape: ``T_par/T_perp``, ``a2``); ``simulation/Boltzmann - 1`` is correlations (thin needles
-have no excluded volume). Each rate is the mean of its value at the window's two ends.
+have no excluded volume). The Boltzmann and theory rates are averaged over the window by
+Simpson's rule (evaluated at its start, middle and end: the rates fall as ``t^-3`` in the
+algebraic stage, and the mean of the two ends alone is 0.4% high over a window of two
+collisions per needle).
+
+``--dsmc`` runs the same measurement on a DSMC run of the same scene instead: there
+``simulation/Boltzmann - 1`` must vanish (the calibration of the method), and
+``Boltzmann/theory - 1`` is the closure's error on DSMC's own distribution.
 
 Run:  python examples/collision_integral_fig2.py [--n 10000] [--seed 1] [--samples 2000000]
                                               [--times 20 200 2000 20000] [--window 1]
+                                              [--dsmc]
 """
 
 import argparse
@@ -51,6 +59,47 @@ def rates(atoms, samples, seed):
                                          density=DENSITY))
 
 
+class EventDriven:
+    def __init__(self, atoms):
+        self.atoms = atoms
+        self.dyn = EventDrivenDynamics(atoms, 1.0, restitution=RESTITUTION, progress=False)
+
+    def to_time(self, t):
+        self.dyn.run_until(time=t)
+
+    def by_collisions(self, c):
+        self.dyn.run_until(collisions=self.dyn.collisions + c)
+
+    def now(self):
+        return self.dyn.get_time(), self.dyn.collisions, self.atoms.copy()
+
+
+class Boltzmann:
+    def __init__(self, atoms, seed):
+        self.atoms = atoms.copy()
+        self.gas = DSMC(atoms, restitution=RESTITUTION, seed=seed)
+
+    def to_time(self, t):
+        self.gas.advance(t)
+
+    def by_collisions(self, c):
+        target = self.gas.collisions + c
+        while self.gas.collisions < target:
+            self.gas.advance(np.inf, max_candidates=4 * (target - self.gas.collisions))
+
+    def now(self):
+        # the DSMC state written into a copy of the scene (positions play no part)
+        snap = self.atoms.copy()
+        snap.set_velocities(self.gas.vel)
+        snap.arrays["axis"][:] = self.gas.axes()
+        snap.arrays["angular_velocity"][:] = self.gas.omega
+        return self.gas.time, self.gas.collisions, snap
+
+
+def simpson(a, b, c):
+    return (a + 4.0 * b + c) / 6.0
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=10000)
@@ -59,31 +108,35 @@ def main(argv=None):
     parser.add_argument("--times", type=float, nargs="+", default=[20, 200, 2000, 20000])
     parser.add_argument("--window", type=float, default=1.0,
                         help="collisions per needle in each window (default 1)")
+    parser.add_argument("--dsmc", action="store_true",
+                        help="measure a DSMC run instead (the method's calibration)")
     args = parser.parse_args(argv)
     atoms = needle_gas(args.n, DENSITY, k=K, temperature=1.0, rot_temperature=0.0,
                        seed=args.seed)
-    dyn = EventDrivenDynamics(atoms, 1.0, restitution=RESTITUTION, progress=False)
-    print(f"Fig. 2 scene, N = {args.n}, seed {args.seed}; rates per needle, windows of "
-          f"{args.window:g} collisions per needle")
+    run = Boltzmann(atoms, args.seed) if args.dsmc else EventDriven(atoms)
+    half = int(args.window * args.n / 4)
+    print(f"Fig. 2 scene, N = {args.n}, seed {args.seed}, {'DSMC' if args.dsmc else 'event-driven'}"
+          f"; rates per needle, windows of {args.window:g} collisions per needle")
     late = []
     print(f"{'t':>7} {'E/E0':>9} {'Tpar/Tperp':>10} {'a2':>7} | {'freq: Boltz/th-1':>17} "
           f"{'sim/Boltz-1':>12} | {'loss: Boltz/th-1':>17} {'sim/Boltz-1':>12}")
     for t in args.times:
-        dyn.run_until(time=t)
-        a = rates(atoms.copy(), args.samples, 1)
-        e_a = 1.5 * a["T_tr"] + a["T_rot"]
-        c0, t0 = dyn.collisions, dyn.get_time()
-        dyn.run_until(collisions=c0 + int(args.window * args.n / 2))
-        b = rates(atoms.copy(), args.samples, 2)
-        e_b = 1.5 * b["T_tr"] + b["T_rot"]
-        span = dyn.get_time() - t0
-        freq_sim = 2.0 * (dyn.collisions - c0) / args.n / span
-        loss_sim = (e_a - e_b) / span
-        mean = {k: 0.5 * (a[k] + b[k]) for k in a}
-        # the rates scale as T^(1/2) and T^(3/2) over the window; the mean of the ends is
-        # within (relative change)^2 of the window's average
+        run.to_time(t)
+        ends = []
+        for step in range(3):
+            if step:
+                run.by_collisions(half)
+            time_, coll, snap = run.now()
+            r = rates(snap, args.samples, step + 1)
+            r.update(time=time_, coll=coll, energy=1.5 * r["T_tr"] + r["T_rot"])
+            ends.append(r)
+        a, b, c = ends
+        span = c["time"] - a["time"]
+        freq_sim = 2.0 * (c["coll"] - a["coll"]) / args.n / span
+        loss_sim = (a["energy"] - c["energy"]) / span
+        mean = {k: simpson(a[k], b[k], c[k]) for k in a}
         fb, lb = mean["freq_b"], mean["loss_b"]
-        print(f"{t:7.0f} {e_a / 1.5:9.3g} {mean['aniso']:10.4f} {mean['a2']:+7.4f} | "
+        print(f"{t:7.0f} {a['energy'] / 1.5:9.3g} {mean['aniso']:10.4f} {mean['a2']:+7.4f} | "
               f"{fb / mean['freq_th'] - 1:+8.2%} +-{mean['freq_b_err'] / fb:.2%} "
               f"{freq_sim / fb - 1:+12.2%} | "
               f"{lb / mean['loss_th'] - 1:+8.2%} +-{mean['loss_b_err'] / lb:.2%} "
