@@ -23,10 +23,12 @@ collisions per needle).
 ``--dsmc`` runs the same measurement on a DSMC run of the same scene instead: there
 ``simulation/Boltzmann - 1`` must vanish (the calibration of the method), and
 ``Boltzmann/theory - 1`` is the closure's error on DSMC's own distribution.
+``--anisotropy`` evaluates that error on Gaussian states made anisotropic by hand
+(``T_par/T_perp`` from 1 to 1.08 at the Haff ratio of the temperatures).
 
 Run:  python examples/collision_integral_fig2.py [--n 10000] [--seed 1] [--samples 2000000]
                                               [--times 20 200 2000 20000] [--window 1]
-                                              [--dsmc]
+                                              [--dsmc] [--anisotropy]
 """
 
 import argparse
@@ -96,6 +98,28 @@ class Boltzmann:
         return self.gas.time, self.gas.collisions, snap
 
 
+def anisotropy_table(samples):
+    """Boltzmann loss over the closure's for Gaussian states at the Haff ratio
+    ``T_tr/T_rot = 1.0377`` whose velocity along the axis is hotter by ``T_par/T_perp``
+    (``T_tr`` kept): the closure's error that the anisotropy alone makes."""
+    for ratio in (1.0, 1.02, 1.04, 1.06, 1.08):
+        out = []
+        for seed in range(4):
+            gas = needle_gas(20000, DENSITY, k=K, temperature=1.0,
+                             rot_temperature=1.0 / theory.asymptotic_ratio(RESTITUTION, K),
+                             seed=seed)
+            v, u = gas.get_velocities(), gas.arrays["axis"]
+            along = np.sum(v * u, axis=1)[:, None] * u
+            across = v - along
+            t_perp = 3.0 / (ratio + 2.0)
+            gas.set_velocities(along * np.sqrt(ratio * t_perp / np.mean(np.sum(along**2, 1)))
+                               + across * np.sqrt(2 * t_perp / np.mean(np.sum(across**2, 1))))
+            r = rates(gas, samples, seed)
+            out.append(r["loss_b"] / r["loss_th"] - 1)
+        print(f"Gaussian, T_par/T_perp = {ratio:.2f}: Boltzmann loss / closure - 1 = "
+              f"{np.mean(out):+.2%} +-{np.std(out, ddof=1) / 2:.2%} (4 scenes of 20000)")
+
+
 def simpson(a, b, c):
     return (a + 4.0 * b + c) / 6.0
 
@@ -110,7 +134,12 @@ def main(argv=None):
                         help="collisions per needle in each window (default 1)")
     parser.add_argument("--dsmc", action="store_true",
                         help="measure a DSMC run instead (the method's calibration)")
+    parser.add_argument("--anisotropy", action="store_true",
+                        help="only the closure's error on anisotropic Gaussian states")
     args = parser.parse_args(argv)
+    if args.anisotropy:
+        anisotropy_table(args.samples)
+        return
     atoms = needle_gas(args.n, DENSITY, k=K, temperature=1.0, rot_temperature=0.0,
                        seed=args.seed)
     run = Boltzmann(atoms, args.seed) if args.dsmc else EventDriven(atoms)
