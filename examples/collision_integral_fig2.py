@@ -16,9 +16,10 @@ There, over a window of one collision per needle, three rates are compared:
 ``Boltzmann/theory - 1`` is the part of the gap the closure leaves out (the distribution's
 shape: ``T_par/T_perp``, ``a2``); ``simulation/Boltzmann - 1`` is correlations (thin needles
 have no excluded volume). The Boltzmann and theory rates are averaged over the window by
-Simpson's rule (evaluated at its start, middle and end: the rates fall as ``t^-3`` in the
-algebraic stage, and the mean of the two ends alone is 0.4% high over a window of two
-collisions per needle).
+the quadratic through their values at its start, at half its collisions and at its end,
+integrated over the window's time (the rates fall as ``t^-3`` in the algebraic stage: the
+mean of the two ends alone is 0.5% high over a window of two collisions per needle, and
+Simpson's weights at half the collisions, which come before half the time, 0.13%).
 
 ``--dsmc`` runs the same measurement on a DSMC run of the same scene instead: there
 ``simulation/Boltzmann - 1`` must vanish (the calibration of the method), and
@@ -120,8 +121,11 @@ def anisotropy_table(samples):
               f"{np.mean(out):+.2%} +-{np.std(out, ddof=1) / 2:.2%} (4 scenes of 20000)")
 
 
-def simpson(a, b, c):
-    return (a + 4.0 * b + c) / 6.0
+def window_mean(ta, tb, tc):
+    """Weights of three values at ``ta < tb < tc`` for the mean over ``[ta, tc]`` of the
+    quadratic through them (Simpson's 1/6, 2/3, 1/6 when ``tb`` is the midpoint)."""
+    x = (tb - ta) / (tc - ta)
+    return 0.5 - 1.0 / (6.0 * x), 1.0 / (6.0 * x * (1.0 - x)), (1.0 / 3.0 - 0.5 * x) / (1.0 - x)
 
 
 def main(argv=None):
@@ -163,7 +167,8 @@ def main(argv=None):
         span = c["time"] - a["time"]
         freq_sim = 2.0 * (c["coll"] - a["coll"]) / args.n / span
         loss_sim = (a["energy"] - c["energy"]) / span
-        mean = {k: simpson(a[k], b[k], c[k]) for k in a}
+        wa, wb, wc = window_mean(a["time"], b["time"], c["time"])
+        mean = {k: wa * a[k] + wb * b[k] + wc * c[k] for k in a}
         fb, lb = mean["freq_b"], mean["loss_b"]
         print(f"{t:7.0f} {a['energy'] / 1.5:9.3g} {mean['aniso']:10.4f} {mean['a2']:+7.4f} | "
               f"{fb / mean['freq_th'] - 1:+8.2%} +-{mean['freq_b_err'] / fb:.2%} "
