@@ -4,8 +4,9 @@ Public API: the scene builders ``needle_gas`` and ``sphere_gas``, the ASE dynami
 ``EventDrivenDynamics``, trajectory I/O (``ase_needles.io``), the MDAnalysis reader of
 the trajectories (``ase_needles.mda``), observables and the hydrodynamic analysis
 (``ase_needles.analysis``, with the velocity statistics and correlations of
-``ase_needles.statistics``), their figures (``ase_needles.plots``) and the kinetic theory
-(``ase_needles.theory``).
+``ase_needles.statistics``), their figures (``ase_needles.plots``), the kinetic theory
+(``ase_needles.theory``, ``ase_needles.theory_anisotropic``) and the homogeneous
+Boltzmann solver (``ase_needles.boltzmann``).
 
 Importing the package loads none of them: each name is imported when it is first used
 (``ase_needles.theory``, ``from ase_needles import needle_gas``), so that numba, SciPy and
@@ -29,11 +30,13 @@ _LAZY = {
     "sphere_gas": (".scene", "sphere_gas"),
     "scene_kind": (".scene", "scene_kind"),
     "analysis": (".analysis", None),
+    "boltzmann": (".boltzmann", None),
     "io": (".io", None),
     "mda": (".mda", None),
     "plots": (".plots", None),
     "theory": (".theory", None),
     "statistics": (".statistics", None),
+    "theory_anisotropic": (".theory_anisotropic", None),
 }
 
 __all__ = [*_LAZY, "__version__"]
