@@ -132,8 +132,9 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true",
                         help="1000 needles, 2000 spheres, 2 seeds, energy to 1e-3")
     parser.add_argument("--seeds", type=int, default=None)
-    parser.add_argument("--phi", type=float, default=0.05,
-                        help="packing fraction of the spheres (default 0.05)")
+    parser.add_argument("--phi", type=float, default=0.01,
+                        help="packing fraction of the spheres (default 0.01: dilute, where "
+                             "DSMC's Boltzmann gas applies)")
     parser.add_argument("--out", default="velocity_statistics", help="output prefix")
     args = parser.parse_args(argv)
     n_needles, n_spheres = (1000, 2000) if args.quick else (3000, 5000)
