@@ -15,7 +15,9 @@ the edit keeps its own stamp, so a subprocess started after it compiles afresh).
 outside the
 package are left to numba's own locators. Where ``__pycache__`` is not writable (an
 installation in a read-only ``site-packages``, whose sources do not change) the
-locator steps aside and numba's user-wide cache is used as before.
+locator steps aside and numba's user-wide cache is used as before. With
+``NUMBA_CACHE_DIR`` set, the package's cache goes there (numba's layout), stamped the
+same way: ``benchmarks/bench_compile.py`` points it at an empty folder for a cold start.
 
 The locator is installed when numba is imported (``_hooks.after_import``), so
 ``import ase_needles`` does not import numba itself.
@@ -89,8 +91,16 @@ def _install_locator():
         _ase_needles = True
 
         def __init__(self, py_func, py_file):
+            from numba.core import config
+
             self._lineno = py_func.__code__.co_firstlineno
-            self._cache_path = os.path.join(os.path.dirname(py_file), "__pycache__")
+            if config.CACHE_DIR:
+                # a cache folder the user asked for (``NUMBA_CACHE_DIR``), as numba's own
+                # locator places it, still stamped with all the sources
+                self._cache_path = os.path.join(config.CACHE_DIR,
+                                                self.get_suitable_cache_subpath(py_file))
+            else:
+                self._cache_path = os.path.join(os.path.dirname(py_file), "__pycache__")
 
         def get_cache_path(self):
             return self._cache_path

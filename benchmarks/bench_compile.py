@@ -1,54 +1,136 @@
-"""First-call compile time of the engine, with a cold and with a warm numba cache.
+"""Time to the first collision of a fresh install (numba's cache cold) and of later runs
+(cache warm), per particle model and for the README's main job.
 
-Each measurement runs in a fresh Python process (so nothing is compiled in memory) and
-times, from before ``import ase_needles``: building a small needle gas and a small sphere
-gas, the first ``EventDrivenDynamics`` on each and a few collisions. The cold run points
-``NUMBA_CACHE_DIR`` at an empty directory, so numba compiles everything and writes its
-cache; the warm runs then load that cache, which is what a user sees from the second run
-on. The same code with everything compiled takes well under 0.1 s, so the times printed are
-compilation (cold) or cache loading (warm).
+Each measurement is a fresh Python process timed from before ``import ase_needles`` to the
+end of its first call of the engine (the first collision; for the models a few hundred).
+Cold: the package's sources are copied into an empty folder first (no ``__pycache__``)
+and ``NUMBA_CACHE_DIR`` points at an empty folder, so numba compiles everything the
+scene needs, as on a fresh install. Warm: the same copy run again, loading the cache
+that the cold run wrote. The same code with everything in memory takes well under
+0.1 s, so the times are compilation (cold) or cache loading and imports (warm).
 
-Run:  python benchmarks/bench_compile.py [--repeats 3]
+Jobs: ``main`` is the README's main job, ``examples/fig2_needle_cooling.py --quick``, up
+to its first collision (2000 smooth needles, constant restitution 0.8, writing a
+trajectory, with matplotlib imported as the example does); ``needles``, ``needles-rough``,
+``spheres``, ``spinning-spheres`` are one small scene of each model and law.
+
+Both wall time and CPU time of the child are printed: on a loaded machine wall time
+grows with the load, CPU time much less. ``--against TREE`` times another source tree
+(a checkout, ``git worktree add ../base <commit>``) in the same run, interleaved (A, B,
+A, B), for a before/after comparison.
+
+Run:  python benchmarks/bench_compile.py [--jobs main,needles,...] [--repeats 2]
+                                          [--against TREE]
 """
 
 import argparse
 import os
+import shutil
 import statistics
 import subprocess
 import sys
 import tempfile
 
-CHILD = r"""
-import time
-start = time.perf_counter()
+HERE = os.path.dirname(os.path.abspath(__file__))
+TREE = os.path.dirname(HERE)
+
+#: the README's main job up to its first collision: ``examples/fig2_needle_cooling.py
+#: --quick``'s scene and dynamics, built as the example builds them
+MAIN = r"""
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot
+from ase_needles import EventDrivenDynamics, needle_gas
+from ase_needles.analysis import temperatures
+atoms = needle_gas(2000, 10000 / 24.0**3, k=6.0, temperature=1.0, rot_temperature=0.0,
+                   seed=1)
+temperatures(atoms)
+dyn = EventDrivenDynamics(atoms, 0.01, restitution=0.8, trajectory=OUT + ".extxyz",
+                          progress=False)
+dyn.run_until(collisions=1)
+"""
+SCENE = r"""
 from ase_needles import EventDrivenDynamics, needle_gas, sphere_gas
-imported = time.perf_counter()
-for atoms, e in ((needle_gas(200, 0.72, seed=1), 0.8), (sphere_gas(200, 0.2, seed=1), 1.0)):
-    EventDrivenDynamics(atoms, 1.0, restitution=e, progress=False).run_until(collisions=500)
-done = time.perf_counter()
-print(imported - start, done - start)
+atoms = {build}
+EventDrivenDynamics(atoms, 1.0, progress=False, {law}).run_until(collisions=300)
+"""
+JOBS = {
+    "main": MAIN,
+    "needles": SCENE.format(build="needle_gas(200, 0.72, seed=1)", law="restitution=0.8"),
+    "needles-rough": SCENE.format(build="needle_gas(200, 0.72, seed=1)",
+                                  law="restitution=0.8, tangential_restitution=0.3"),
+    "spheres": SCENE.format(build="sphere_gas(200, 0.2, seed=1)", law="restitution=0.9"),
+    "spinning-spheres": SCENE.format(
+        build="sphere_gas(200, 0.2, seed=1, rot_temperature=1.0)",
+        law="restitution=0.9, tangential_restitution=0.5"),
+}
+CHILD = r"""
+import os, sys, time
+wall, cpu = time.perf_counter(), time.process_time()
+OUT = sys.argv[1]
+exec(compile(sys.argv[2], "job", "exec"))
+print(time.perf_counter() - wall, time.process_time() - cpu)
 """
 
 
-def run_child(cache_dir):
-    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
-    out = subprocess.run([sys.executable, "-c", CHILD], env=env, check=True,
-                         capture_output=True, text=True).stdout.split()
-    return float(out[0]), float(out[1])
+def fresh_copy(tree, folder):
+    """Copy ``tree``'s package (its sources only) into ``folder``; return the folder to
+    put on ``PYTHONPATH``."""
+    shutil.copytree(os.path.join(tree, "ase_needles"), os.path.join(folder, "ase_needles"),
+                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    return folder
+
+
+def run_child(path, cache, job):
+    """``(wall, cpu)`` seconds of one child process running ``job``."""
+    env = dict(os.environ, PYTHONPATH=path, NUMBA_CACHE_DIR=cache)
+    out = subprocess.run([sys.executable, "-c", CHILD, os.path.join(cache, "out"), JOBS[job]],
+                         env=env, check=True, capture_output=True, text=True,
+                         cwd=path).stdout.split()
+    return float(out[-2]), float(out[-1])
+
+
+def measure(trees, job, repeats):
+    """Cold and warm ``(wall, cpu)`` of ``job`` for every tree, interleaved."""
+    result = {t: {"cold": [], "warm": []} for t in trees}
+    with tempfile.TemporaryDirectory() as tmp:
+        places = {}
+        for k, tree in enumerate(trees):
+            src = fresh_copy(tree, os.path.join(tmp, f"src{k}"))
+            cache = os.path.join(tmp, f"cache{k}")
+            os.makedirs(cache)
+            places[tree] = (src, cache)
+        for tree in trees:  # cold: once each, in turn
+            result[tree]["cold"].append(run_child(*places[tree], job))
+        for _ in range(repeats):
+            for tree in trees:
+                result[tree]["warm"].append(run_child(*places[tree], job))
+    return result
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--jobs", default="main,needles,needles-rough,spheres,spinning-spheres")
+    parser.add_argument("--repeats", type=int, default=2, help="warm runs per job and tree")
+    parser.add_argument("--against", help="another source tree, timed interleaved")
+    parser.add_argument("--tree", default=TREE, help="the tree to time (default: this one)")
     args = parser.parse_args(argv)
-    with tempfile.TemporaryDirectory() as cache:
-        imp, cold = run_child(cache)
-        print(f"cold cache: {cold:.1f} s to the first collisions (import {imp:.1f} s)")
-        warm = [run_child(cache) for _ in range(args.repeats)]
-        med = statistics.median(t for _, t in warm)
-        imp = statistics.median(i for i, _ in warm)
-        print(f"warm cache: {med:.2f} s to the first collisions (import {imp:.2f} s; "
-              f"median of {args.repeats}; target < 5 s)")
+    trees = [os.path.abspath(args.tree)]
+    if args.against:
+        trees.insert(0, os.path.abspath(args.against))
+    print(f"{'job':18s} {'tree':28s} {'cold wall':>9s} {'cold cpu':>9s} "
+          f"{'warm wall':>9s} {'warm cpu':>9s}")
+    for job in args.jobs.split(","):
+        res = measure(trees, job, args.repeats)
+        for tree in trees:
+            (cw, cc), = res[tree]["cold"]
+            ww = statistics.median(w for w, _ in res[tree]["warm"])
+            wc = statistics.median(c for _, c in res[tree]["warm"])
+            print(f"{job:18s} {tree[-28:]:28s} {cw:8.1f}s {cc:8.1f}s {ww:8.2f}s {wc:8.2f}s",
+                  flush=True)
+    print("cold: first run of a fresh copy of the sources; warm: median of "
+          f"{args.repeats} later runs; wall and CPU seconds of the child to its first "
+          "call of the engine")
 
 
 if __name__ == "__main__":

@@ -94,7 +94,7 @@ def _prefetching(bk):
 
 
 @njit(**JIT)
-def predict(p, bk, i, now, update_tree):
+def predict(p, bk, i, now, update_tree=True):
     """Full prediction for ``i`` at ``now``: its earliest collision with any particle in
     the 27 cells around it, and its cell crossing.
 
@@ -107,8 +107,9 @@ def predict(p, bk, i, now, update_tree):
     move_to(p, i, now)
     best = now + search_horizon(bk.settings)
     partner = -1
-    # nothing found: predict again at the horizon
-    kind = EventKind.HORIZON if best < np.inf else EventKind.NO_EVENT
+    # nothing found: predict again at the horizon. A plain integer, as ``cross`` reads it
+    # from the book: an ``EventKind`` here would compile ``finish_scan`` twice
+    kind = np.int64(EventKind.HORIZON if best < np.inf else EventKind.NO_EVENT)
     tally = (0, 0, 0)
     cx, cy, cz = cell_coords(bk, bk.cell[i])
     nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
@@ -175,7 +176,7 @@ def cross(p, bk, i, now):
     kind = bk.coll_kind[i]
     if kind == EventKind.COLLISION and bk.coll_count[partner] != bk.coll_pcount[i]:
         bk.counters[0].invalidated += 1
-        predict(p, bk, i, now, True)
+        predict(p, bk, i, now)
         return
     lo = (step if k == 0 else -1, step if k == 1 else -1, step if k == 2 else -1)
     hi = (step if k == 0 else 1, step if k == 1 else 1, step if k == 2 else 1)
@@ -222,7 +223,7 @@ def initialise(p, bk):
         cz = min(max(int(math.floor(p.pos[i, 2] / bk.cell_size[2])), 0), bk.ncell[2] - 1)
         cell_insert(bk, i, cell_flat(bk, cx, cy, cz))
     for i in range(n):
-        predict(p, bk, i, 0.0, False)
+        predict(p, bk, i, 0.0)
     tree_build(bk)
 
 
@@ -344,7 +345,7 @@ def advance(p, bk, law, t_stop, collision_stop, max_events):
             if bk.coll_count[j] != bk.coll_pcount[i]:
                 # the partner changed course since the prediction
                 ctr.invalidated += 1
-                predict(p, bk, i, t, True)
+                predict(p, bk, i, t)
                 continue
             move_to(p, i, t)
             move_to(p, j, t)
@@ -369,8 +370,8 @@ def advance(p, bk, law, t_stop, collision_stop, max_events):
             bk.last_partner[i] = j
             bk.last_partner[j] = i
             ctr.collisions += 1
-            predict(p, bk, i, t, True)
-            predict(p, bk, j, t, True)
+            predict(p, bk, i, t)
+            predict(p, bk, j, t)
             if ctr.collisions >= collision_stop:
                 synchronise(p, bk, t)
                 return Status.REACHED_COLLISIONS
@@ -378,5 +379,5 @@ def advance(p, bk, law, t_stop, collision_stop, max_events):
             # RECHECK: resume the undecided search from here; HORIZON: search further
             if kind == EventKind.HORIZON:
                 ctr.horizons += 1
-            predict(p, bk, i, t, True)
+            predict(p, bk, i, t)
     return Status.EVENT_BUDGET

@@ -111,10 +111,13 @@ def relative(p, i, j, shift, now):
 
 @njit(**JIT)
 def minimum_image(bk, x):
-    """Displacement ``x`` under the minimum-image convention of the orthorhombic box."""
+    """Displacement ``x`` under the minimum-image convention of the orthorhombic box.
+
+    ``np.rint``, not ``np.round``: the same instruction (round half to even), but numba's
+    ``np.round`` also compiles its branch for other numbers of decimals (0.6 s cold)."""
     b = bk.box
-    return (x[0] - b[0] * np.round(x[0] / b[0]), x[1] - b[1] * np.round(x[1] / b[1]),
-            x[2] - b[2] * np.round(x[2] / b[2]))
+    return (x[0] - b[0] * np.rint(x[0] / b[0]), x[1] - b[1] * np.rint(x[1] / b[1]),
+            x[2] - b[2] * np.rint(x[2] / b[2]))
 
 
 def carve(specs, align=64):
