@@ -94,119 +94,134 @@ def _prefetching(bk):
 
 
 @njit(**JIT)
-def predict(p, bk, i, now, update_tree=True):
-    """Full prediction for ``i`` at ``now``: its earliest collision with any particle in
-    the 27 cells around it, and its cell crossing.
+def _predict(p, bk, i, now, direction, update_tree):
+    """A full prediction for ``i`` at ``now`` (``direction < 0``), or its cell crossing in
+    ``direction`` (``cells.crossing``), in one compiled function.
 
-    The collision search is not cut at the crossing: a crossing does not change the
-    motion, so what is found here stays valid across it (``cross`` only adds the cells
-    that the crossing brings into reach). It is cut at the search horizon: with nothing
-    found before it, the stored event is a ``HORIZON`` at that time, when ``i`` predicts
-    again.
+    Full prediction: the earliest collision of ``i`` with any particle in the 27 cells
+    around it, and its cell crossing. The collision search is not cut at the crossing: a
+    crossing does not change the motion, so what is found here stays valid across it
+    (a crossing only adds the cells it brings into reach). It is cut at the search
+    horizon: with nothing found before it, the stored event is a ``HORIZON`` at that
+    time, when ``i`` predicts again.
+
+    Crossing: move ``i`` into the next cell and search only the layer of cells that the
+    move brings into reach. Invariant: a particle's stored collision is the earliest with
+    every particle in its 27 cells, over the whole future of free flight up to that
+    collision (or up to its search horizon, stored as a ``HORIZON`` event). A crossing
+    changes no motion, so the predictions with the cells that stay in reach stand; the
+    new layer of 9 cells is searched up to the stored collision, which is the horizon of
+    this particle's predictions anyway (at that time it predicts again in full). A stale
+    stored collision (the partner changed course) makes the horizon wrong: then it
+    predicts in full now.
+
+    One function for both, with the cell loop written once: numba inlines the pair
+    search (``hooks.pair_time``, the largest part of a model's code) into every copy of
+    the loop, and two copies cost a quarter of a cold start. The cells are visited in the
+    order of the two separate loops before (the full search ``z``, ``y``, ``x`` from the
+    outside in; a crossing's layer across the axis of the move), so ties between
+    candidates fall the same way. ``direction`` and ``update_tree`` are run-time values
+    (``predict`` and ``cross`` pass them so): as constants numba would compile one copy
+    for each.
     """
     move_to(p, i, now)
-    best = now + search_horizon(bk.settings)
-    partner = -1
-    # nothing found: predict again at the horizon. A plain integer, as ``cross`` reads it
-    # from the book: an ``EventKind`` here would compile ``finish_scan`` twice
-    kind = np.int64(EventKind.HORIZON if best < np.inf else EventKind.NO_EVENT)
-    tally = (0, 0, 0)
     cx, cy, cz = cell_coords(bk, bk.cell[i])
-    nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
+    layer = -1  # the axis of a crossing's new layer; -1: the full search
+    step = 0
+    partner = -1
+    kind = np.int64(EventKind.NO_EVENT)
+    if direction >= 0:
+        k = direction // 2
+        step = 1 if direction % 2 == 0 else -1
+        c = (cx, cy, cz)[k] + step
+        # a wrap at the box's face counts the periodic image, so the unwrapped motion
+        # (positions + image * box) stays known for MSDs
+        if c >= bk.ncell[k]:
+            c = 0
+            p.pos[i, k] -= bk.box[k]
+            bk.image[i, k] += 1
+        elif c < 0:
+            c = bk.ncell[k] - 1
+            p.pos[i, k] += bk.box[k]
+            bk.image[i, k] -= 1
+        if k == 0:
+            cx = c
+        elif k == 1:
+            cy = c
+        else:
+            cz = c
+        cell_remove(bk, i)
+        cell_insert(bk, i, cell_flat(bk, cx, cy, cz))
+        partner = bk.coll_partner[i]
+        kind = bk.coll_kind[i]
+        if kind == EventKind.COLLISION and bk.coll_count[partner] != bk.coll_pcount[i]:
+            bk.counters[0].invalidated += 1  # and predict in full
+        else:
+            layer = k
+    if layer < 0:
+        best = now + search_horizon(bk.settings)
+        partner = -1
+        # nothing found: predict again at the horizon. A plain integer, as a crossing
+        # reads it from the book: an ``EventKind`` here would compile ``finish_scan``
+        # twice
+        kind = np.int64(EventKind.HORIZON if best < np.inf else EventKind.NO_EVENT)
+        lo = (-1, -1, -1)
+        hi = (1, 1, 1)
+        u_lo = -1
+        u_hi = 1
+    else:
+        best = bk.coll_time[i]
+        lo = (step if layer == 0 else -1, step if layer == 1 else -1,
+              step if layer == 2 else -1)
+        hi = (step if layer == 0 else 1, step if layer == 1 else 1, step if layer == 2 else 1)
+        u_lo = step
+        u_hi = step
     if _prefetching(bk):
-        prefetch_cells(p, bk, cx, cy, cz, (-1, -1, -1), (1, 1, 1))
+        prefetch_cells(p, bk, cx, cy, cz, lo, hi)
         if update_tree:
             prefetch_tree_path(bk, i)
-    for dz in range(-1, 2):
-        z, sz = neighbour(cz, dz, nz, bk.box[2])
-        for dy in range(-1, 2):
-            y, sy = neighbour(cy, dy, ny, bk.box[1])
-            for dx in range(-1, 2):
+    tally = (0, 0, 0)
+    nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
+    # the outer offset u runs along z for the full search, along the move for a layer
+    for u in range(u_lo, u_hi + 1):
+        for v in range(-1, 2):
+            for w in range(-1, 2):
+                if layer < 0:
+                    dx, dy, dz = w, v, u
+                elif layer == 0:
+                    dx, dy, dz = u, v, w
+                elif layer == 1:
+                    dx, dy, dz = v, u, w
+                else:
+                    dx, dy, dz = v, w, u
                 x, sx = neighbour(cx, dx, nx, bk.box[0])
+                y, sy = neighbour(cy, dy, ny, bk.box[1])
+                z, sz = neighbour(cz, dz, nz, bk.box[2])
                 best, partner, kind, tally = scan_cell(
                     p, bk, i, cell_flat(bk, x, y, z), (sx, sy, sz), now, best, partner,
                     kind, tally)
     best, partner, kind, tally = finish_scan(p, bk, i, now, best, partner, kind, tally)
     _count(bk, tally)
-    _set_collision(bk, i, best, partner, kind)
+    if layer < 0 or best < bk.coll_time[i]:
+        _set_collision(bk, i, best, partner, kind)
     bk.cross_time[i], bk.cross_dir[i] = crossing(p, bk, i, now)
     if update_tree:
         tree_update(bk, i)
 
 
-@njit(**JIT)
+@njit(**JIT, inline="always")
+def predict(p, bk, i, now, update_tree=True):
+    """Full prediction for ``i`` at ``now``: its earliest collision with any particle in
+    the 27 cells around it, and its cell crossing (``_predict``); the tree of events
+    updated if ``update_tree``."""
+    _predict(p, bk, i, now, np.int64(-1), np.bool_(update_tree))
+
+
+@njit(**JIT, inline="always")
 def cross(p, bk, i, now):
     """Move ``i`` into the next cell and search only the layer of cells that the move
-    brings into reach.
-
-    Invariant: a particle's stored collision is the earliest with every particle in its
-    27 cells, over the whole future of free flight up to that collision (or up to its
-    search horizon, stored as a ``HORIZON`` event). A crossing
-    changes no motion, so the predictions with the cells that stay in reach stand; the
-    new layer of 9 cells is searched up to the stored collision, which is the horizon of
-    this particle's predictions anyway (at that time it predicts again in full). A stale
-    stored collision (the partner changed course) makes the horizon wrong: then predict
-    in full now.
-    """
-    move_to(p, i, now)
-    d = bk.cross_dir[i]
-    k = d // 2
-    step = 1 if d % 2 == 0 else -1
-    cx, cy, cz = cell_coords(bk, bk.cell[i])
-    c = (cx, cy, cz)[k] + step
-    # a wrap at the box's face counts the periodic image, so the unwrapped motion
-    # (positions + image * box) stays known for MSDs
-    if c >= bk.ncell[k]:
-        c = 0
-        p.pos[i, k] -= bk.box[k]
-        bk.image[i, k] += 1
-    elif c < 0:
-        c = bk.ncell[k] - 1
-        p.pos[i, k] += bk.box[k]
-        bk.image[i, k] -= 1
-    if k == 0:
-        cx = c
-    elif k == 1:
-        cy = c
-    else:
-        cz = c
-    cell_remove(bk, i)
-    cell_insert(bk, i, cell_flat(bk, cx, cy, cz))
-    partner = bk.coll_partner[i]
-    kind = bk.coll_kind[i]
-    if kind == EventKind.COLLISION and bk.coll_count[partner] != bk.coll_pcount[i]:
-        bk.counters[0].invalidated += 1
-        predict(p, bk, i, now)
-        return
-    lo = (step if k == 0 else -1, step if k == 1 else -1, step if k == 2 else -1)
-    hi = (step if k == 0 else 1, step if k == 1 else 1, step if k == 2 else 1)
-    if _prefetching(bk):
-        prefetch_cells(p, bk, cx, cy, cz, lo, hi)
-        prefetch_tree_path(bk, i)
-    best = bk.coll_time[i]
-    tally = (0, 0, 0)
-    nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
-    # the new layer: offset ``step`` along ``k``, all 9 combinations across it
-    for a in range(-1, 2):
-        for b in range(-1, 2):
-            if k == 0:
-                dx, dy, dz = step, a, b
-            elif k == 1:
-                dx, dy, dz = a, step, b
-            else:
-                dx, dy, dz = a, b, step
-            x, sx = neighbour(cx, dx, nx, bk.box[0])
-            y, sy = neighbour(cy, dy, ny, bk.box[1])
-            z, sz = neighbour(cz, dz, nz, bk.box[2])
-            best, partner, kind, tally = scan_cell(
-                p, bk, i, cell_flat(bk, x, y, z), (sx, sy, sz), now, best, partner, kind,
-                tally)
-    best, partner, kind, tally = finish_scan(p, bk, i, now, best, partner, kind, tally)
-    _count(bk, tally)
-    if best < bk.coll_time[i]:
-        _set_collision(bk, i, best, partner, kind)
-    bk.cross_time[i], bk.cross_dir[i] = crossing(p, bk, i, now)
-    tree_update(bk, i)
+    brings into reach (``_predict``)."""
+    _predict(p, bk, i, now, bk.cross_dir[i], np.bool_(True))
 
 
 @njit(**JIT)
@@ -223,7 +238,7 @@ def initialise(p, bk):
         cz = min(max(int(math.floor(p.pos[i, 2] / bk.cell_size[2])), 0), bk.ncell[2] - 1)
         cell_insert(bk, i, cell_flat(bk, cx, cy, cz))
     for i in range(n):
-        predict(p, bk, i, 0.0)
+        predict(p, bk, i, 0.0, False)
     tree_build(bk)
 
 
