@@ -19,6 +19,11 @@ from numba.extending import overload
 from ..laws import law_of_type
 from ..vec import JIT
 
+#: LLVM inlines these hooks into the loop (its ``alwaysinline``), numba compiles them once:
+#: numba's own inlining (``inline="always"``) typed and lowered the model's code again
+#: inside every caller, a third of a cold start, for the same machine code
+FORCE_INLINE = {**JIT, "forceinline": True}
+
 #: the compiled hooks of every registered particle model, by its engine state's class
 _KERNELS = {}
 
@@ -65,12 +70,12 @@ def kinetic_energy(p):
     """Total kinetic energy of the particles (translation and rotation)."""
 
 
-@overload(move_to, jit_options=JIT, inline="always")
+@overload(move_to, jit_options=FORCE_INLINE)
 def _ov_move_to(p, i, t):
     return _kernels(p).move_to
 
 
-@overload(pair_time, jit_options=JIT, inline="always")
+@overload(pair_time, jit_options=FORCE_INLINE)
 def _ov_pair_time(p, bk, i, j, shift, now, horizon):
     return _kernels(p).pair_time
 
@@ -82,7 +87,7 @@ def _ov_finish_scan(p, bk, i, now, best, partner, kind, tally):
     return _kernels(p).finish_scan
 
 
-@overload(collide, jit_options=JIT, inline="always")
+@overload(collide, jit_options=FORCE_INLINE)
 def _ov_collide(p, bk, law, i, j, elastic):
     return _kernels(p).collide[law_of_type(law).rule]
 

@@ -92,7 +92,7 @@ def closest_points(r12, u1, u2):
     return -dot(r12, cross(u2, n)) / denom, dot(r12, cross(n, u1)) / denom
 
 
-@njit(**JIT)
+@njit(**JIT, forceinline=True)
 def _axes_at(tau, u1, p1, w1, u2, p2, w2):
     s1, c1 = sincos(w1 * tau)
     s2, c2 = sincos(w2 * tau)
@@ -103,7 +103,7 @@ def _axes_at(tau, u1, p1, w1, u2, p2, w2):
     return a, b, da, db
 
 
-@njit(**JIT)
+@njit(**JIT, forceinline=True)
 def _contact_function(tau, r, v, u1, p1, w1, u2, p2, w2):
     """``f`` and ``f'`` at time ``tau`` after the reference state of the pair."""
     a, b, da, db = _axes_at(tau, u1, p1, w1, u2, p2, w2)
@@ -134,7 +134,7 @@ def _valid_contact(tau, r, v, u1, p1, w1, u2, p2, w2, length1, length2):
     return abs(s1) <= 0.5 * length1 and abs(s2) <= 0.5 * length2
 
 
-@njit(**JIT)
+@njit(**JIT, forceinline=True)
 def segment_distance(r12, u1, u2, half1, half2):
     """Distance between two rods (centres ``r12`` apart, unit axes, half-lengths).
 
@@ -155,7 +155,7 @@ def segment_distance(r12, u1, u2, half1, half2):
     return norm(sub(axpy(s, u1, r12), scale(t, u2)))
 
 
-@njit(**JIT)
+@njit(**JIT, forceinline=True)
 def _sign(x):
     return 1.0 if x >= 0.0 else -1.0
 
