@@ -115,18 +115,18 @@ def _predict(p, bk, i, now, direction, update_tree):
     stored collision (the partner changed course) makes the horizon wrong: then it
     predicts in full now.
 
-    One function for both, with the cell loop written once: numba inlines the pair
-    search (``hooks.pair_time``, the largest part of a model's code) into every copy of
-    the loop, and two copies cost a quarter of a cold start. The cells are visited in the
-    order of the two separate loops before (the full search ``z``, ``y``, ``x`` from the
-    outside in; a crossing's layer across the axis of the move), so ties between
-    candidates fall the same way. ``direction`` and ``update_tree`` are run-time values
-    (``predict`` and ``cross`` pass them so): as constants numba would compile one copy
-    for each.
+    One compiled function for both, so that the pair search, the largest part of a
+    model's code, is compiled into one library that ``advance`` and ``initialise`` link,
+    not into two (a separate ``cross`` linked and optimised all of the prediction's code
+    again, with its own copy of the search). The two cell loops stay as they were: one
+    loop with run-time bounds for both cost spheres 10% (``docs/performance.md``, "Cold
+    start"). ``direction`` and ``update_tree`` are run-time values (``predict`` and
+    ``cross`` pass them so): as constants numba would compile one copy for each.
     """
     move_to(p, i, now)
     cx, cy, cz = cell_coords(bk, bk.cell[i])
     layer = -1  # the axis of a crossing's new layer; -1: the full search
+    k = -1
     step = 0
     partner = -1
     kind = np.int64(EventKind.NO_EVENT)
@@ -158,6 +158,8 @@ def _predict(p, bk, i, now, direction, update_tree):
             bk.counters[0].invalidated += 1  # and predict in full
         else:
             layer = k
+    tally = (0, 0, 0)
+    nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
     if layer < 0:
         best = now + search_horizon(bk.settings)
         partner = -1
@@ -165,35 +167,36 @@ def _predict(p, bk, i, now, direction, update_tree):
         # reads it from the book: an ``EventKind`` here would compile ``finish_scan``
         # twice
         kind = np.int64(EventKind.HORIZON if best < np.inf else EventKind.NO_EVENT)
-        lo = (-1, -1, -1)
-        hi = (1, 1, 1)
-        u_lo = -1
-        u_hi = 1
+        if _prefetching(bk):
+            prefetch_cells(p, bk, cx, cy, cz, (-1, -1, -1), (1, 1, 1))
+            if update_tree:
+                prefetch_tree_path(bk, i)
+        for dz in range(-1, 2):
+            z, sz = neighbour(cz, dz, nz, bk.box[2])
+            for dy in range(-1, 2):
+                y, sy = neighbour(cy, dy, ny, bk.box[1])
+                for dx in range(-1, 2):
+                    x, sx = neighbour(cx, dx, nx, bk.box[0])
+                    best, partner, kind, tally = scan_cell(
+                        p, bk, i, cell_flat(bk, x, y, z), (sx, sy, sz), now, best,
+                        partner, kind, tally)
     else:
         best = bk.coll_time[i]
-        lo = (step if layer == 0 else -1, step if layer == 1 else -1,
-              step if layer == 2 else -1)
-        hi = (step if layer == 0 else 1, step if layer == 1 else 1, step if layer == 2 else 1)
-        u_lo = step
-        u_hi = step
-    if _prefetching(bk):
-        prefetch_cells(p, bk, cx, cy, cz, lo, hi)
-        if update_tree:
-            prefetch_tree_path(bk, i)
-    tally = (0, 0, 0)
-    nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
-    # the outer offset u runs along z for the full search, along the move for a layer
-    for u in range(u_lo, u_hi + 1):
-        for v in range(-1, 2):
-            for w in range(-1, 2):
-                if layer < 0:
-                    dx, dy, dz = w, v, u
-                elif layer == 0:
-                    dx, dy, dz = u, v, w
-                elif layer == 1:
-                    dx, dy, dz = v, u, w
+        lo = (step if k == 0 else -1, step if k == 1 else -1, step if k == 2 else -1)
+        hi = (step if k == 0 else 1, step if k == 1 else 1, step if k == 2 else 1)
+        if _prefetching(bk):
+            prefetch_cells(p, bk, cx, cy, cz, lo, hi)
+            if update_tree:
+                prefetch_tree_path(bk, i)
+        # the new layer: offset ``step`` along ``k``, all 9 combinations across it
+        for a in range(-1, 2):
+            for b in range(-1, 2):
+                if k == 0:
+                    dx, dy, dz = step, a, b
+                elif k == 1:
+                    dx, dy, dz = a, step, b
                 else:
-                    dx, dy, dz = v, w, u
+                    dx, dy, dz = a, b, step
                 x, sx = neighbour(cx, dx, nx, bk.box[0])
                 y, sy = neighbour(cy, dy, ny, bk.box[1])
                 z, sz = neighbour(cz, dz, nz, bk.box[2])
