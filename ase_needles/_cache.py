@@ -10,7 +10,7 @@ So the package installs its own cache locator, asked before numba's: for a funct
 defined in this package it keeps numba's usual place (the source's ``__pycache__``) but
 stamps the cache with the paths, sizes and checksums of all the ``COMPILED`` sources.
 Editing any of them makes every cached function of the package stale, and numba
-recompiles it on first use (about 1.5 min for the event loop; a process started before
+recompiles it on first use (about half a minute for the event loop; a process started before
 the edit keeps its own stamp, so a subprocess started after it compiles afresh). Functions
 outside the
 package are left to numba's own locators. Where ``__pycache__`` is not writable (an
