@@ -27,18 +27,27 @@ Simpson's weights at half the collisions, which come before half the time, 0.13%
 ``--anisotropy`` evaluates that error on Gaussian states made anisotropic by hand
 (``T_par/T_perp`` from 1 to 1.08 at the Haff ratio of the temperatures).
 
-Run:  python examples/collision_integral_fig2.py [--n 10000] [--seed 1] [--samples 2000000]
+``--quick``: 2000 needles, ``2 x 10^5`` samples, windows at ``t = 20`` and ``200`` (about a
+minute). Writes ``<out>.png``: the frequency and the loss, Boltzmann against theory and
+simulation against Boltzmann, per window.
+
+Run:  python examples/collision_integral_fig2.py [--quick] [--out collision_integral_fig2]
+                                              [--n 10000] [--seed 1] [--samples 2000000]
                                               [--times 20 200 2000 20000] [--window 1]
                                               [--dsmc] [--anisotropy]
 """
 
 import argparse
 
-import numpy as np
+import matplotlib
 
-from ase_needles import EventDrivenDynamics, needle_gas, theory
-from ase_needles.analysis import temperatures
-from ase_needles.boltzmann import DSMC
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ase_needles import EventDrivenDynamics, needle_gas, theory  # noqa: E402
+from ase_needles.analysis import temperatures  # noqa: E402
+from ase_needles.boltzmann import DSMC  # noqa: E402
 
 DENSITY = 10000 / 24.0**3
 RESTITUTION, K = 0.8, 6.0
@@ -130,10 +139,14 @@ def window_mean(ta, tb, tc):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--n", type=int, default=10000)
+    parser.add_argument("--quick", action="store_true",
+                        help="2000 needles, 2e5 samples, windows at t = 20 and 200")
+    parser.add_argument("--out", default="collision_integral_fig2", help="output prefix")
+    parser.add_argument("--n", type=int, default=None, help="default 10000")
     parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--samples", type=int, default=2_000_000)
-    parser.add_argument("--times", type=float, nargs="+", default=[20, 200, 2000, 20000])
+    parser.add_argument("--samples", type=int, default=None, help="default 2000000")
+    parser.add_argument("--times", type=float, nargs="+", default=None,
+                        help="window starts (default 20 200 2000 20000)")
     parser.add_argument("--window", type=float, default=1.0,
                         help="collisions per needle in each window (default 1)")
     parser.add_argument("--dsmc", action="store_true",
@@ -141,6 +154,9 @@ def main(argv=None):
     parser.add_argument("--anisotropy", action="store_true",
                         help="only the closure's error on anisotropic Gaussian states")
     args = parser.parse_args(argv)
+    args.n = args.n or (2000 if args.quick else 10000)
+    args.samples = args.samples or (200_000 if args.quick else 2_000_000)
+    args.times = args.times or ([20.0, 200.0] if args.quick else [20.0, 200.0, 2000.0, 20000.0])
     if args.anisotropy:
         anisotropy_table(args.samples)
         return
@@ -150,7 +166,7 @@ def main(argv=None):
     half = int(args.window * args.n / 4)
     print(f"Fig. 2 scene, N = {args.n}, seed {args.seed}, {'DSMC' if args.dsmc else 'event-driven'}"
           f"; rates per needle, windows of {args.window:g} collisions per needle")
-    late = []
+    late, rows = [], []
     print(f"{'t':>7} {'E/E0':>9} {'Tpar/Tperp':>10} {'a2':>7} | {'freq: Boltz/th-1':>17} "
           f"{'sim/Boltz-1':>12} | {'loss: Boltz/th-1':>17} {'sim/Boltz-1':>12}")
     for t in args.times:
@@ -175,6 +191,8 @@ def main(argv=None):
               f"{freq_sim / fb - 1:+12.2%} | "
               f"{lb / mean['loss_th'] - 1:+8.2%} +-{mean['loss_b_err'] / lb:.2%} "
               f"{loss_sim / lb - 1:+12.2%}", flush=True)
+        rows.append((t, fb / mean["freq_th"] - 1, freq_sim / fb - 1,
+                     lb / mean["loss_th"] - 1, loss_sim / lb - 1))
         if t >= 100:
             late.append((fb / mean["freq_th"] - 1, freq_sim / fb - 1,
                          lb / mean["loss_th"] - 1, loss_sim / lb - 1))
@@ -185,6 +203,19 @@ def main(argv=None):
               f"frequency Boltzmann/theory {m[0]:+.2%} +-{se[0]:.2%}, simulation/Boltzmann "
               f"{m[1]:+.2%} +-{se[1]:.2%}; loss Boltzmann/theory {m[2]:+.2%} +-{se[2]:.2%}, "
               f"simulation/Boltzmann {m[3]:+.2%} +-{se[3]:.2%}")
+    x = np.array(rows)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    labels = ("frequency: Boltzmann/theory", "frequency: simulation/Boltzmann",
+              "loss: Boltzmann/theory", "loss: simulation/Boltzmann")
+    for j, label in enumerate(labels):
+        ax.semilogx(x[:, 0], 100 * x[:, j + 1], "o-", label=label)
+    ax.axhline(0.0, color="0.7", lw=0.8)
+    ax.set(xlabel="t (window start)", ylabel="deviation (%)",
+           title=f"Fig. 2 scene, {'DSMC' if args.dsmc else 'event-driven'}, N = {args.n}")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(f"{args.out}.png", dpi=120)
+    print(f"wrote {args.out}.png")
 
 
 if __name__ == "__main__":

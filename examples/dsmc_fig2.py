@@ -17,17 +17,28 @@ error from their scatter: ``E/E0`` and its deviation from the theory, ``T_tr/T_r
 Wall time: about 10 s per seed of 10^4 needles on one core (2026-12-17), plus the
 compilation of the DSMC loop on a cold cache.
 
-Run:  python examples/dsmc_fig2.py [--seeds 4] [--n 10000] [--energy 7e-7] [--event-driven]
+``--quick``: 2000 needles, 2 seeds, down to ``E/E0 = 10^-4`` (with ``--event-driven`` about
+a minute). Writes ``<out>.png``: the energy against the two-temperature theory, for DSMC,
+the spin-axis closure (``theory_anisotropic``) and, with ``--event-driven``, the
+simulation, and ``T_tr/T_rot``.
+
+Run:  python examples/dsmc_fig2.py [--quick] [--out dsmc_fig2] [--seeds 4] [--n 10000]
+                                   [--energy 7e-7] [--event-driven]
 """
 
 import argparse
 import time
 
-import numpy as np
-from scipy.integrate import cumulative_trapezoid
+import matplotlib
 
-from ase_needles import needle_gas, theory
-from ase_needles.boltzmann import dsmc
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from scipy.integrate import cumulative_trapezoid  # noqa: E402
+
+from ase_needles import needle_gas, theory  # noqa: E402
+from ase_needles import theory_anisotropic as ta  # noqa: E402
+from ase_needles.boltzmann import dsmc  # noqa: E402
 
 DENSITY = 10000 / 24.0**3
 RESTITUTION, K = 0.8, 6.0
@@ -48,13 +59,20 @@ def theory_table(times):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=4)
-    parser.add_argument("--n", type=int, default=10000)
-    parser.add_argument("--energy", type=float, default=7e-7)
+    parser.add_argument("--quick", action="store_true",
+                        help="2000 needles, 2 seeds, down to E/E0 = 1e-4")
+    parser.add_argument("--out", default="dsmc_fig2", help="output prefix")
+    parser.add_argument("--seeds", type=int, default=None, help="default 4 (--quick 2)")
+    parser.add_argument("--n", type=int, default=None, help="default 10000 (--quick 2000)")
+    parser.add_argument("--energy", type=float, default=None,
+                        help="final E/E0 (default 7e-7, --quick 1e-4)")
     parser.add_argument("--event-driven", action="store_true",
                         help="also run EventDrivenDynamics from the same scenes (slower: "
                              "about a minute per seed) and print it beside DSMC")
     args = parser.parse_args(argv)
+    args.seeds = args.seeds or (2 if args.quick else 4)
+    args.n = args.n or (2000 if args.quick else 10000)
+    args.energy = args.energy or (1e-4 if args.quick else 7e-7)
 
     # the time at which the theory's energy reaches --energy
     t = np.logspace(-2, 7, 2000)
@@ -117,6 +135,30 @@ def main(argv=None):
               f"{c[j]:9.2f} +-{c_err[j]:5.2f} {th_coll[j]:8.2f} {c[j] / th_coll[j] - 1:+7.2%} "
               f"{aniso[j]:10.4f} {a2t[j]:+7.4f} {a2r[j]:+7.4f}")
     print(f"asymptotic T_tr/T_rot (theory): {theory.asymptotic_ratio(RESTITUTION, K):.4f}")
+    closure = ta.cooling_curve(times, restitution=RESTITUTION, k=K, density=DENSITY,
+                               T_rot0=0.0, samples=20_000 if args.quick else 100_000)
+    e_closure = (1.5 * closure.T_tr + closure.T_rot) / 1.5
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    ax[0].errorbar(times, e / th_e - 1, e_err / th_e, fmt="o-", ms=3, label="DSMC")
+    ax[0].semilogx(times, e_closure / th_e - 1, "k--", label="spin-axis closure")
+    ax[1].errorbar(times, ratio, ratio_err, fmt="o-", ms=3, label="DSMC")
+    ax[1].semilogx(times, th_tr / th_rot, "k:", label="two-temperature theory")
+    ax[1].semilogx(times, closure.T_tr / closure.T_rot, "k--", label="spin-axis closure")
+    if md:
+        arr = np.array(md)
+        dev = arr[:, :, 0] / 1.5 / th_e - 1
+        ax[0].errorbar(times, dev.mean(axis=0), dev.std(axis=0, ddof=1) / np.sqrt(len(arr)),
+                       fmt="s-", ms=3, label="event-driven")
+        ax[1].errorbar(times, arr[:, :, 1].mean(axis=0),
+                       arr[:, :, 1].std(axis=0, ddof=1) / np.sqrt(len(arr)), fmt="s-",
+                       ms=3, label="event-driven")
+    ax[0].set(xscale="log", xlabel="t", ylabel="E / E(two-temperature theory) - 1")
+    ax[1].set(xscale="log", xlabel="t", ylabel="T_tr / T_rot", ylim=(0.9, 1.3))
+    for a_ in ax:
+        a_.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(f"{args.out}.png", dpi=120)
+    print(f"wrote {args.out}.png")
     if md:
         md = np.array(md)  # seed, time, (E, ratio, coll)
         se = np.sqrt(len(md))

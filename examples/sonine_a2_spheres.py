@@ -20,18 +20,31 @@ seeds, samples at 6..16 collisions per particle: about 2 minutes per ``e`` on on
 first-order formula by a Monte Carlo evaluation of the linearised Sonine condition
 (plain NumPy, independent of the package; about a minute).
 
-Run:  python examples/sonine_a2_spheres.py [--n 10000] [--seeds 16] [--phi 0.01]
+``--quick``: 2000 spheres and 4 seeds (about 1-2 minutes). Writes ``<out>.png``: ``a2``
+against ``e``, both solvers' points on the first-order curve.
+
+Run:  python examples/sonine_a2_spheres.py [--quick] [--out sonine_a2_spheres]
+                                           [--n 10000] [--seeds 16] [--phi 0.01]
                                            [--restitution 0.5 0.8 0.9] [--check-formula]
 """
 
 import argparse
 import time
 
-import numpy as np
+import matplotlib
 
-from ase_needles import EventDrivenDynamics, sphere_gas
-from ase_needles.analysis import density_second_moment, flow_ratio, grid_shape, hydrodynamic_fields
-from ase_needles.boltzmann import DSMC, _sonine_a2
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ase_needles import EventDrivenDynamics, sphere_gas  # noqa: E402
+from ase_needles.analysis import (  # noqa: E402
+    density_second_moment,
+    flow_ratio,
+    grid_shape,
+    hydrodynamic_fields,
+)
+from ase_needles.boltzmann import DSMC, _sonine_a2  # noqa: E402
 
 
 def van_noije_ernst(e):
@@ -106,14 +119,18 @@ def boltzmann(atoms, e, window, seed):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--n", type=int, default=10000)
-    parser.add_argument("--seeds", type=int, default=16)
+    parser.add_argument("--quick", action="store_true", help="2000 spheres, 4 seeds")
+    parser.add_argument("--out", default="sonine_a2_spheres", help="output prefix")
+    parser.add_argument("--n", type=int, default=None, help="spheres (default 10000)")
+    parser.add_argument("--seeds", type=int, default=None, help="seeds (default 16)")
     parser.add_argument("--phi", type=float, default=0.01)
     parser.add_argument("--check-formula", action="store_true")
     parser.add_argument("--restitution", type=float, nargs="+", default=[0.5, 0.8, 0.9])
     parser.add_argument("--window", type=float, nargs=2, default=[6.0, 16.0],
                         help="collisions per particle: first and last sample")
     args = parser.parse_args(argv)
+    args.n = args.n or (2000 if args.quick else 10000)
+    args.seeds = args.seeds or (4 if args.quick else 16)
     if args.check_formula:
         for e in args.restitution:
             a2, ratio = linear_sonine_a2(e)
@@ -125,6 +142,10 @@ def main(argv=None):
           f"over collisions per particle {window[0]:g}..{window[-1]:g}")
     print(f"{'e':>5} {'van Noije-Ernst':>16} {'event-driven':>18} {'DSMC':>18} "
           f"{'difference':>18} {'S/ideal':>9} {'var/ideal':>9} {'wall':>6}")
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    curve = np.linspace(0.3, 1.0, 200)
+    ax.plot(curve, van_noije_ernst(curve), "k-", label="van Noije & Ernst, 1st Sonine")
+    ax.axhline(0.0, color="0.7", lw=0.8)
     for e in args.restitution:
         md, ds, flows, fluct = [], [], [], []
         start = time.perf_counter()
@@ -143,6 +164,16 @@ def main(argv=None):
               f" {ds.mean():+10.4f} +-{ds.std(ddof=1) / se:.4f}"
               f" {diff.mean():+10.4f} +-{diff.std(ddof=1) / se:.4f}"
               f" {np.mean(flows):9.4f} {np.mean(fluct):9.3f} {wall:6.0f}", flush=True)
+        for x, data, style, name in ((e - 0.005, md, "o", "event-driven"),
+                                     (e + 0.005, ds, "s", "DSMC")):
+            ax.errorbar(x, data.mean(), data.std(ddof=1) / se, fmt=style, ms=4,
+                        color="C0" if name == "DSMC" else "C1",
+                        label=name if e == args.restitution[0] else None)
+    ax.set(xlabel="restitution e", ylabel="a2", title=f"smooth spheres, phi = {args.phi:g}")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(f"{args.out}.png", dpi=120)
+    print(f"wrote {args.out}.png")
 
 
 if __name__ == "__main__":
