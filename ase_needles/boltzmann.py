@@ -423,15 +423,11 @@ def sphere_collision_rate(T, *, number_density, diameter=1.0, mass=1.0, contact_
 
 
 def _sonine_a2(x2, dimension):
-    """``a2 = d/(d+2) <c^4>/<c^2>^2 - 1`` of a ``d``-dimensional isotropic variable from
-    the squares ``x2`` (3D translation: ``3/5``; the needles' 2D angular velocity: ``1/2``).
+    """``a2`` of ``statistics.sonine_coefficient`` (its definition, ``docs/statistics.md``),
+    without the error; ``nan`` for a gas at rest."""
+    from .statistics import sonine_coefficient
 
-    Private: the lead swaps it for ``analysis.sonine_a2`` at merge.
-    """
-    m2 = float(np.mean(x2))
-    if not m2 > 0.0:
-        return math.nan
-    return dimension / (dimension + 2.0) * float(np.mean(x2 * x2)) / (m2 * m2) - 1.0
+    return sonine_coefficient(x2, dimension)[0]
 
 
 @dataclass

@@ -32,7 +32,7 @@ from typing import NamedTuple
 import numpy as np
 from MDAnalysis.analysis.base import Results
 
-from .analysis import _SceneAnalysis
+from ._scene_analysis import _SceneAnalysis
 
 #: default number of histogram bins and the largest scaled velocity histogrammed
 VELOCITY_BINS = 50

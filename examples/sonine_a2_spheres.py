@@ -44,7 +44,8 @@ from ase_needles.analysis import (  # noqa: E402
     grid_shape,
     hydrodynamic_fields,
 )
-from ase_needles.boltzmann import DSMC, _sonine_a2  # noqa: E402
+from ase_needles.boltzmann import DSMC  # noqa: E402
+from ase_needles.statistics import sonine_coefficient  # noqa: E402
 
 
 def van_noije_ernst(e):
@@ -86,7 +87,7 @@ def linear_sonine_a2(e, samples=20_000_000, seed=1, chunk=1_000_000):
 
 
 def a2_of(mass, vel):
-    return _sonine_a2(mass * np.sum(vel**2, axis=1), 3)
+    return sonine_coefficient(mass * np.sum(vel**2, axis=1), 3)[0]
 
 
 def event_driven(atoms, e, window):

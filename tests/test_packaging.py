@@ -43,6 +43,20 @@ def test_public_names_load_on_first_use():
                    "ase_needles.theory", False, []]
 
 
+def test_every_public_name_loads_first_in_a_fresh_process():
+    # each module may be a user's first import (``analysis`` and ``statistics`` import
+    # each other's names: importing ``statistics`` first once failed on the cycle)
+    names = sorted(ase_needles._LAZY)
+    code = ("import json, sys\n"
+            "from ase_needles import __getattr__ as get\n"
+            "name = sys.argv[1]\n"
+            "print(json.dumps(type(get(name)).__name__))")
+    for name in names:
+        out = subprocess.run([sys.executable, "-c", code, name], capture_output=True,
+                             text=True)
+        assert out.returncode == 0, (name, out.stderr[-2000:])
+
+
 def test_unknown_attribute_is_an_attribute_error():
     with pytest.raises(AttributeError, match="no_such_thing"):
         ase_needles.no_such_thing  # noqa: B018
