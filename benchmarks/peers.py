@@ -95,27 +95,34 @@ DEFAULT_PEERS_DIR = os.environ.get("PEERS_DIR", os.path.join(os.path.dirname(REP
 # ---------------------------------------------------------------------------------------
 
 #: name: (kind, builder kwargs, restitution, warm-up collisions per particle, window
-#: collisions, peers). Windows are sized so that the slowest peer's turn takes about
-#: 5-15 s on this machine kind (DynamO: about 2,500 needle collisions/s, 10^5 sphere
-#: collisions/s; EDMD: 2-5 x 10^5/s).
+#: collisions, peers, rounds or None for --rounds). Sized for a full run of about 20
+#: minutes on a shared 2-core machine: DynamO does about 1,000-2,500 needle collisions
+#: per second at n L^3 = 0.72, about 50 in the dense scene, and 5 x 10^4 sphere
+#: collisions per second; EDMD and ours 2-5 x 10^5.
 SCENES = {
-    "needles-1e3": ("needles", dict(n=1_000, density=0.72), 0.8, 0.5, 20_000, ("dynamo",)),
-    "needles-1e4": ("needles", dict(n=10_000, density=0.72), 0.8, 0.5, 20_000, ("dynamo",)),
-    "needles-1e5": ("needles", dict(n=100_000, density=0.72), 0.8, 0.1, 20_000, ("dynamo",)),
-    "dense": ("needles", dict(n=20_000, side=12.0), 0.9, 0.1, 4_000, ("dynamo",)),
-    "spheres-1e4": ("spheres", dict(n=10_000, packing_fraction=0.30), 1.0, 1.0, 2_000_000,
-                    ("edmd-single", "edmd-cell", "dynamo")),
-    "spheres-3.2e4": ("spheres", dict(n=32_000, packing_fraction=0.30), 1.0, 1.0, 2_000_000,
-                      ("edmd-single", "edmd-cell", "dynamo")),
-    "spheres-1e5": ("spheres", dict(n=100_000, packing_fraction=0.30), 1.0, 0.5, 2_000_000,
-                    ("edmd-single", "edmd-cell", "dynamo")),
-    "spheres-1e6": ("spheres", dict(n=1_000_000, packing_fraction=0.30), 1.0, 0.5, 2_000_000,
-                    ("edmd-single", "edmd-cell", "dynamo")),
+    "needles-1e3": ("needles", dict(n=1_000, density=0.72), 0.8, 0.5, 8_000, ("dynamo",),
+                    None),
+    "needles-1e4": ("needles", dict(n=10_000, density=0.72), 0.8, 0.2, 10_000, ("dynamo",),
+                    None),
+    "needles-1e5": ("needles", dict(n=100_000, density=0.72), 0.8, 0.02, 10_000,
+                    ("dynamo",), None),
+    "dense": ("needles", dict(n=20_000, side=12.0), 0.9, 0.05, 2_000, ("dynamo",), 2),
+    "spheres-1e4": ("spheres", dict(n=10_000, packing_fraction=0.30), 1.0, 1.0, 600_000,
+                    ("edmd-single", "edmd-cell", "dynamo"), None),
+    "spheres-3.2e4": ("spheres", dict(n=32_000, packing_fraction=0.30), 1.0, 0.5, 600_000,
+                      ("edmd-single", "edmd-cell", "dynamo"), None),
+    "spheres-1e5": ("spheres", dict(n=100_000, packing_fraction=0.30), 1.0, 0.5, 600_000,
+                    ("edmd-single", "edmd-cell", "dynamo"), None),
+    "spheres-1e6": ("spheres", dict(n=1_000_000, packing_fraction=0.30), 1.0, 0.2, 1_200_000,
+                    ("edmd-single", "edmd-cell", "dynamo"), None),
 }
 FULL = list(SCENES)
+#: left out of the full run unless named in --scenes with --skip "": DynamO loading and
+#: running a million spheres would take about a third of the run
+DEFAULT_SKIP = "spheres-1e6:dynamo"
 #: a few minutes: the two scenes of the issue's targets at N = 10^4 needles and 32,000
 #: spheres, with shorter windows
-QUICK = {"needles-1e4": 8_000, "spheres-3.2e4": 1_000_000}
+QUICK = {"needles-1e4": 5_000, "spheres-3.2e4": 300_000}
 PEER_NAMES = {"dynamo": "DynamO", "edmd-single": "EDMD Single", "edmd-cell": "EDMD Cell"}
 
 
@@ -148,9 +155,9 @@ def velocities(atoms):
 
 EDMD_VARIANTS = {"single": ("Single", "mdSingle"), "cell": ("Cell", "mdCell")}
 
-_EDMD_MAIN = r'''static double peers_now(void)
+_EDMD_MAIN = r'''static double peers_clock(clockid_t clock)
 {
-    struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t);
+    struct timespec t; clock_gettime(clock, &t);
     return t.tv_sec + 1e-9 * t.tv_nsec;
 }
 int main(int argc, char** argv)
@@ -163,14 +170,15 @@ int main(int argc, char** argv)
     init();
     printf("Starting\n");
     while (simtime < warmtime) step();
-    unsigned int c0 = colcounter; double w0 = peers_now(), t0 = simtime;
+    unsigned int c0 = colcounter; double t0 = simtime;
+    double w0 = peers_clock(CLOCK_MONOTONIC), u0 = peers_clock(CLOCK_PROCESS_CPUTIME_ID);
     while (simtime <= maxtime)
     {
       step();
     }
-    double w1 = peers_now();
-    printf("EDMD_MEASURE collisions=%u wall=%.6f rate=%.1f simtime=%.9f\n",
-           colcounter - c0, w1 - w0, (colcounter - c0) / (w1 - w0), simtime - t0);
+    double w1 = peers_clock(CLOCK_MONOTONIC), u1 = peers_clock(CLOCK_PROCESS_CPUTIME_ID);
+    printf("EDMD_MEASURE collisions=%u wall=%.6f cpu=%.6f simtime=%.9f\n",
+           colcounter - c0, w1 - w0, u1 - u0, simtime - t0);
     simtime = maxtime;
 '''
 
@@ -260,12 +268,13 @@ def run_edmd(binary, start_file, warm_time, end_time, workdir, cpu):
     out = subprocess.run([binary, repr(end_time), repr(warm_time), start_file],
                          cwd=workdir, capture_output=True, text=True, check=True,
                          preexec_fn=_pin(cpu))
-    m = re.search(r"EDMD_MEASURE collisions=(\d+) wall=([\d.]+) rate=([\d.]+) simtime=([\d.]+)",
+    m = re.search(r"EDMD_MEASURE collisions=(\d+) wall=([\d.]+) cpu=([\d.]+) simtime=([\d.]+)",
                   out.stdout)
     if not m or "Velocities read from file" not in out.stdout:
         raise RuntimeError(f"EDMD did not run the scene:\n{out.stdout[-2000:]}")
     temps = [float(t) for t in re.findall(r"T: ([\d.]+)", out.stdout)]
-    return dict(collisions=int(m[1]), wall=float(m[2]), rate=int(m[1]) / float(m[2]),
+    return dict(collisions=int(m[1]), wall=float(m[2]), cpu=float(m[3]),
+                rate=int(m[1]) / float(m[3]), wall_rate=int(m[1]) / float(m[2]),
                 sim_time=float(m[4]), temperature=temps[-1] if temps else math.nan)
 
 
@@ -294,17 +303,18 @@ def our_turn(base, restitution, warm, window):
     dyn.run_until(collisions=warm)
     engine = dyn.engine
     c0, t0, k0 = engine.collisions, engine.time, engine.counters()
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.thread_time()
     while engine.collisions < c0 + window:
         status = engine.advance(collisions=c0 + window, max_events=10**9)
         if status not in (Status.REACHED_COLLISIONS, Status.EVENT_BUDGET):
             raise RuntimeError(f"our engine stopped with {status!r}")
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.thread_time() - start_cpu
     k1 = engine.counters()
     done = engine.collisions - c0
     per = {k: (k1[k] - k0[k]) / done for k in ("events", "crossings", "invalidated",
                                                 "horizons", "pair_searches")}
-    return dict(rate=done / wall, collisions=done, wall=wall, warm_time=t0,
+    return dict(rate=done / cpu, wall_rate=done / wall, collisions=done, wall=wall,
+                cpu=cpu, warm_time=t0,
                 sim_time=engine.time - t0, per_collision=per)
 
 
@@ -313,7 +323,7 @@ def worker(args):
     say ``ready``; then answer every ``go`` on standard input with one turn (JSON)."""
     if args.cpu is not None and hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {args.cpu})
-    kind, kwargs, e, warm_pp, window, _ = SCENES[args.worker]
+    kind, kwargs, e, warm_pp, window, _, _ = SCENES[args.worker]
     window = args.window or window
     start = time.perf_counter()
     base = build_scene(kind, kwargs)
@@ -421,8 +431,9 @@ def write_dynamo(path, atoms, restitution):
     """DynamO's configuration of one of our scenes, in our units (lengths of the needle or
     the sphere diameter, which must be 1, masses 1): thin ``Lines`` with a spherical-top
     species of our inertia, or hard spheres; ``restitution`` as the interaction's
-    ``Elasticity``; periodic box; the neighbour-list scheduler with cells that DynamO's
-    own packer (``dynamod``) writes for these systems."""
+    ``Elasticity``; periodic box; the neighbour-list scheduler and sorter that DynamO's
+    own packer (``dynamod -m 9``, ``-m 0``) writes for these systems. The capture map of
+    the Lines (pairs closer than ``L``) is left out: DynamO builds it when it loads."""
     box = atoms.cell.lengths()
     pos = atoms.positions % box - 0.5 * box    # DynamO's primary image is centred on 0
     vel = velocities(atoms)
@@ -456,9 +467,9 @@ def write_dynamo(path, atoms, restitution):
             f.write(f'<Interaction Type="HardSphere" Diameter="1" '
                     f'Elasticity="{f17(restitution)}" Name="Bulk">'
                     '<IDPairRange Type="All"/></Interaction>\n')
-        f.write('</Interactions>\n<Locals/>\n<Globals>\n'
-                '<Global Type="Cells" Name="SchedulerNBList" NeighbourhoodRange="1">'
-                '<IDRange Type="All"/></Global>\n</Globals>\n<SystemEvents/>\n'
+        # the scheduler adds its own cells (a global named SchedulerNBList), as in the
+        # files dynamod writes for these systems
+        f.write('</Interactions>\n<Locals/>\n<Globals/>\n<SystemEvents/>\n'
                 '<Dynamics Type="Newtonian"/>\n</Simulation>\n<Properties/>\n')
         f.write('<ParticleData OrientationData="Y">\n' if needles else '<ParticleData>\n')
         if needles:
@@ -521,6 +532,16 @@ def read_dynamo_config(path):
                     q, axis=1)[:, None]))
 
 
+def _cpu_seconds(pid):
+    """CPU time (user and system, all threads) of a running process, from ``/proc``."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+    except OSError:
+        return math.nan
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 _DYNAMO_STATUS = re.compile(r"Events (\d+)k, t ([-+.\deE]+)")
 
 
@@ -544,22 +565,22 @@ def run_dynamo(dynarun, config, warm, window, workdir, cpu, print_every=None):
                             preexec_fn=_pin(cpu))
     stamps, text = [], []
     for line in proc.stdout:
-        now = time.perf_counter()
+        now, cpu = time.perf_counter(), _cpu_seconds(proc.pid)
         text.append(line)
         m = _DYNAMO_STATUS.search(line)
         if m:
-            stamps.append((int(m[1]) * 1000, float(m[2]), now))
+            stamps.append((int(m[1]) * 1000, float(m[2]), now, cpu))
     if proc.wait() != 0:
         raise RuntimeError("dynarun failed:\n" + "".join(text[-30:]))
     out = read_dynamo_output(out_data)
     after = [s for s in stamps if s[0] >= warm]
     if len(after) < 2:
         raise RuntimeError("too few DynamO status lines:\n" + "".join(text[-30:]))
-    (e0, t0, w0), (e1, t1, w1) = after[0], after[-1]
+    (e0, t0, w0, u0), (e1, t1, w1, u1) = after[0], after[-1]
     share = out["collisions"] / out["events"]
-    return dict(rate=share * (e1 - e0) / (w1 - w0), collisions=share * (e1 - e0),
-                wall=w1 - w0, sim_time=t1 - t0, sim_time_total=out["sim_time"],
-                events=out["events"],
+    return dict(rate=share * (e1 - e0) / (u1 - u0), wall_rate=share * (e1 - e0) / (w1 - w0),
+                collisions=share * (e1 - e0), wall=w1 - w0, cpu=u1 - u0, sim_time=t1 - t0,
+                sim_time_total=out["sim_time"], events=out["events"],
                 core=out["collisions"], share=share, runtime=out["runtime"],
                 temperature=out["temperature"], counters=out["counters"],
                 out_config=out_config)
@@ -613,7 +634,7 @@ def commit_of(path):
 # The physics check of the scene files
 # ---------------------------------------------------------------------------------------
 
-def check_needles(dynarun, cpu, n=1000, collisions=30_000):
+def check_needles(dynarun, cpu, n=1000, collisions=20_000):
     """DynamO and ours on the same needle scene: collision frequency of the elastic gas
     against ``theory.collision_frequency``, energy conservation, and the energy after the
     same collisions at ``e = 0.8``. Returns the lines to print."""
@@ -626,7 +647,8 @@ def check_needles(dynarun, cpu, n=1000, collisions=30_000):
         with tempfile.TemporaryDirectory() as tmp:
             cfg = os.path.join(tmp, "config.xml")
             write_dynamo(cfg, base, e)
-            d = run_dynamo(dynarun, cfg, 0, collisions, tmp, cpu, print_every=collisions)
+            d = run_dynamo(dynarun, cfg, 0, collisions, tmp, cpu,
+                           print_every=collisions // 5)
             conf = read_dynamo_config(d["out_config"])
         inertia = base.arrays["inertia"][0]
         e_dyn = 0.5 * np.sum(conf["V"] ** 2) + 0.5 * inertia * np.sum(conf["O"] ** 2)
@@ -636,9 +658,9 @@ def check_needles(dynarun, cpu, n=1000, collisions=30_000):
         e_ours = atoms.get_kinetic_energy() + rotational_energy(atoms)
         e0 = base.get_kinetic_energy() + rotational_energy(base)
         t_ours = dyn.get_time()
+        t_tr = 2 * base.get_kinetic_energy() / (3 * n)
+        t_rot = rotational_energy(base) / n
         if e == 1.0:
-            t_tr = 2 * base.get_kinetic_energy() / (3 * n)
-            t_rot = rotational_energy(base) / n
             omega = theory.collision_frequency(t_tr, t_rot, density=0.72)
             # collisions per needle per unit time, with the Poisson error of the count
             f_dyn = 2 * d["core"] / (n * d["sim_time_total"])
@@ -650,10 +672,14 @@ def check_needles(dynarun, cpu, n=1000, collisions=30_000):
                 f"{100 * err:.1f}%); energy change over {d['core']} collisions: DynamO "
                 f"{e_dyn / e0 - 1:+.1e}, ours {e_ours / e0 - 1:+.1e}")
         else:
+            a, b = theory.cooling_curve([d["sim_time_total"], t_ours], restitution=e,
+                                        density=0.72, T_tr0=t_tr, T_rot0=t_rot)
+            e_theory = (1.5 * a + b) / (1.5 * t_tr + t_rot)
             lines.append(
-                f"needles N={n} e=0.8: energy after {d['core']} collisions / initial: "
-                f"DynamO {e_dyn / e0:.4f}, ours {e_ours / e0:.4f}; simulated time DynamO "
-                f"{d['sim_time_total']:.4f}, ours {t_ours:.4f}")
+                f"needles N={n} e={e}: energy after {d['core']} collisions / initial: "
+                f"DynamO {e_dyn / e0:.4f} at t = {d['sim_time_total']:.2f}, ours "
+                f"{e_ours / e0:.4f} at t = {t_ours:.2f}; theory.cooling_curve at those "
+                f"times {e_theory[0]:.4f}, {e_theory[1]:.4f}")
     return lines
 
 
@@ -707,7 +733,7 @@ def measure_scene(scene, peers, args, window, progress):
                            f"{info['first']['warm_time']:.4g}), window {info['window']} "
                            f"(t = {info['first']['sim_time']:.4g}); first turn "
                            f"{info['first']['rate']:,.0f}/s")
-            for r in range(args.rounds):
+            for r in range(SCENES[scene][6] or args.rounds):
                 for j, peer in enumerate(wanted):
                     got = {}
                     for who in ((0, 1) if (r + j) % 2 == 0 else (1, 0)):
@@ -740,6 +766,7 @@ def summarise(results):
             if not turns:
                 continue
             ratio = _spread([a["rate"] / b["rate"] for a, b in turns])
+            wall = _spread([a["wall_rate"] / b["wall_rate"] for a, b in turns])
             ours = statistics.median(a["rate"] for a, _ in turns)
             theirs = statistics.median(b["rate"] for _, b in turns)
             medians[(kind, peer, info["n"])] = (ours, theirs)
@@ -753,18 +780,25 @@ def summarise(results):
             label = "dense needles" if scene == "dense" else kind
             rows.append(f"| {label} | {info['n']:,} | {PEER_NAMES[peer]} | {ours:,.0f} | "
                         f"{theirs:,.0f} | **{ratio[0]:.2f}** ({ratio[1]:.2f}-{ratio[2]:.2f}) | "
+                        f"{wall[0]:.2f} ({wall[1]:.2f}-{wall[2]:.2f}) | "
                         f"{len(turns)} | {per:.2f} | {peer_per} |")
     growth = []
-    for kind in ("needles", "spheres"):
+    for kind, names in (("needles", ("needles-1e3", "needles-1e4", "needles-1e5")),
+                        ("spheres", ("spheres-1e4", "spheres-3.2e4", "spheres-1e5",
+                                     "spheres-1e6"))):
+        present = [name for name in names if name in results]
+        if len(present) < 2:
+            continue
+        small, large = results[present[0]], results[present[-1]]
         for peer in PEER_NAMES:
-            ns = sorted(n for (k, p, n) in medians if k == kind and p == peer)
-            if len(ns) < 2 or (kind == "needles" and 20_000 in ns and len(ns) == 2):
-                continue
-            if kind == "needles":
-                ns = [n for n in ns if n != 20_000]   # the dense scene is another density
-            lo, hi = medians[(kind, peer, ns[0])], medians[(kind, peer, ns[-1])]
-            growth.append(f"| {kind} | {ns[0]:,} -> {ns[-1]:,} | {PEER_NAMES[peer]} | "
-                          f"x{lo[0] / hi[0]:.2f} | x{lo[1] / hi[1]:.2f} |")
+            if small[1].get(peer) and large[1].get(peer):
+                lo = medians[(kind, peer, small[0]["n"])]
+                hi = medians[(kind, peer, large[0]["n"])]
+                # cost per collision is 1/rate: its growth is the small scene's rate over
+                # the large one's
+                growth.append(f"| {kind} | {small[0]['n']:,} -> {large[0]['n']:,} | "
+                              f"{PEER_NAMES[peer]} | x{lo[0] / hi[0]:.2f} | "
+                              f"x{lo[1] / hi[1]:.2f} |")
     return rows, growth
 
 
@@ -784,7 +818,9 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true",
                         help=f"only {', '.join(QUICK)}, shorter windows (a few minutes)")
     parser.add_argument("--scenes", help=f"comma-separated, of {', '.join(SCENES)}")
-    parser.add_argument("--skip", default="", help="scene:peer pairs not to run, comma-separated")
+    parser.add_argument("--skip", default=DEFAULT_SKIP,
+                        help=f"scene:peer pairs not to run, comma-separated (default "
+                             f"{DEFAULT_SKIP}; '' for none)")
     parser.add_argument("--rounds", type=int, default=None, help="default 3 (quick: 2)")
     parser.add_argument("--cpu", type=int, default=None,
                         help="the core every process runs on (default: the last one)")
@@ -842,7 +878,7 @@ def main(argv=None):
         for line in checks:
             print("check: " + line, flush=True)
     results = {}
-    total = sum(2 * rounds * len([p for p in SCENES[s][5] if p in peers
+    total = sum(2 * (SCENES[s][6] or rounds) * len([p for p in SCENES[s][5] if p in peers
                                   and f"{s}:{p}" not in args.skip]) for s in scenes)
     try:
         with tqdm(total=total, desc="turns", file=sys.stderr) as progress:
@@ -859,9 +895,9 @@ def main(argv=None):
         f"{' --quick' if args.quick else ''}`.",
         "",
         "| scene | `N` | peer | ours, collisions/s | peer, collisions/s | "
-        "ours / peer, median (range) | pairs | our events / collision | "
-        "peer's events / collision |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "ours / peer, median (range) | the same on the wall clock | pairs | "
+        "our events / collision | peer's events / collision |",
+        "|---|---|---|---|---|---|---|---|---|---|",
         *rows,
     ]
     if growth:
