@@ -21,6 +21,8 @@ waiting (``serial``: ``arithmetic + events x (latency(W) - latency(W_ref))``). T
 is the measured cost over each. Costs are CPU time of the thread (``time.thread_time``),
 median of ``--repeats`` windows after a warm-up, as in ``bench_scaling.py``.
 
+Its output is the table of ``docs/performance.md``, "The floor".
+
 Run:  python benchmarks/floor.py [--repeats 3] [--markdown FILE]
 """
 
