@@ -381,7 +381,7 @@ class Ours:
 # DynamO: build, scene file, run
 # ---------------------------------------------------------------------------------------
 
-def build_dynamo(src, stator_src, out, jobs=1):
+def build_dynamo(src, stator_src, out, jobs=1, make=True):
     """Build DynamO's ``dynarun`` and ``dynamod`` (Release, no visualiser) into ``out``.
 
     DynamO keeps its stator library as a git submodule (``extern/stator``) that ``git
@@ -402,8 +402,9 @@ def build_dynamo(src, stator_src, out, jobs=1):
     with open(os.path.join(builddir, "build.log"), "w") as log:
         subprocess.run(["cmake", "-DCMAKE_BUILD_TYPE=Release", "-DVISUALIZER_SUPPORT=OFF",
                         srcdir], cwd=builddir, check=True, stdout=log, stderr=log)
-        subprocess.run(["nice", "make", f"-j{jobs}", "dynarun", "dynamod"], cwd=builddir,
-                       check=True, stdout=log, stderr=log)
+        if make:   # make=False: configure only (a check of the sources)
+            subprocess.run(["nice", "make", f"-j{jobs}", "dynarun", "dynamod"],
+                           cwd=builddir, check=True, stdout=log, stderr=log)
     with open(os.path.join(out, "COMMIT"), "w") as f:
         f.write(f"{commit} stator {pinned}\n")
     return os.path.join(builddir, "dynarun")
