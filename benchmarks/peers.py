@@ -29,9 +29,10 @@ EDMD is built as upstream's Makefile builds it (``gcc -Ofast -funroll-loops
 -march=native``) from a copy patched in four places (``EDMD_PATCHES``): the thermostat of
 ``Single`` off (plain NVE, as ``Cell``); ``main`` takes ``maxtime``, ``warmtime`` and the
 name of the start file from the command line; its ``init.sph`` reader also reads three
-velocity columns, which then replace the random velocities; and a monotonic clock
-started when the simulated time passes ``warmtime`` gives its collisions per second
-(``colcounter``, collisions only) with its set-up and warm-up excluded.
+velocity columns, which then replace the random velocities; and a monotonic clock and
+the process's CPU clock, started when the simulated time passes ``warmtime``, give its
+collisions per second (``colcounter``, collisions only) with its set-up and warm-up
+excluded.
 
 The same scene for every code
 -----------------------------
@@ -43,22 +44,27 @@ written to DynamO's XML and EDMD's start file at full double precision. Every tu
 every code starts from that state, is warmed up and then timed over a window:
 
 - ours: a fresh ``EventDrivenDynamics`` on a copy of the scene, run for the warm-up
-  collisions, then ``engine.advance`` for the window's collisions (wall clock around the
-  engine call, the collisions from the engine's counters; the numba cache is warmed
-  before the first turn);
+  collisions, then ``engine.advance`` for the window's collisions (the thread's CPU
+  time and the wall clock around the engine call, the collisions from the engine's
+  counters; the numba cache is warmed by a first turn that is not counted);
 - EDMD: warmed for the simulated time ours took for its warm-up, timed to the end of
   the simulated time of ours' window (its own clock);
 - DynamO: run for the same warm-up and window collisions; its periodic status lines
   (every ``print-events`` events, flushed) are time-stamped here as they arrive, and the
   rate is the events between the line at the end of the warm-up and the last one over
-  the wall time between them, times the collisions' share of its events.
+  the CPU time (``/proc``) or wall time between them, times the collisions' share of its
+  events (the ``CORE`` events of its output file over its event count).
+
+The rates are per second of each process's CPU time: on a shared machine a process gets
+anything from a fraction of a core to all of it. The ratios on the wall clock are
+printed beside them.
 
 The turns are paired: in each round, for each peer, ours and the peer take one turn each
 (who goes first alternates), and the ratio of the pair is ours / peer. All processes run
 on one core (``--cpu``, default the last). The table gives per scene and peer the median
 ratio of the rounds with its range, and each code's median rate.
 
-Before anything is timed, ``--check`` (on by default) compares the physics of the scene
+Before anything is timed, a check (``--no-check`` skips it) compares the physics of the scene
 files with ours: the collisions per needle per unit time of an elastic needle gas in
 DynamO, in ours and from ``theory.collision_frequency``, and DynamO's energy (kinetic,
 translational and rotational) after a run at ``e = 0.8`` against ours after the same
