@@ -899,7 +899,7 @@ def main(argv=None):
     lines = [
         f"Measured {header}, {load1[0]:.2f} at the end; {rounds} rounds; "
         f"{time.perf_counter() - started:.0f} s in all. `python benchmarks/peers.py"
-        f"{' --quick' if args.quick else ''}`.",
+        f"{''.join(' ' + a for a in (argv if argv is not None else sys.argv[1:]))}`.",
         "",
         "| scene | `N` | peer | ours, collisions/s | peer, collisions/s | "
         "ours / peer, median (range) | the same on the wall clock | pairs | "
