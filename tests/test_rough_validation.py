@@ -447,6 +447,50 @@ def test_rough_needle_energy_within_5_percent_of_cooling_curve(beta):
     assert np.all(np.abs(mean) < 0.05), (mean, sem)
 
 
+def _dsmc_stage_ratio(atoms, e, beta, times, window, seed):
+    from ase_needles.boltzmann import dsmc
+
+    r = dsmc(atoms, times, restitution=e, tangential_restitution=beta, seed=seed)
+    inside = (r.collisions_per_particle >= window[0]) & (r.collisions_per_particle <= window[1])
+    return float(np.mean(r.ratio[inside]))
+
+
+@pytest.mark.slow
+def test_dsmc_splits_the_gaps_into_closure_and_correlations():
+    """The homogeneous Boltzmann gas (``ase_needles.boltzmann``: the same rules and rate,
+    no correlations) at ``beta = 0`` shows which of the two xfailed ratio gaps above is
+    the closure's and which the correlations':
+
+    - rough spheres: DSMC is as far above ``sphere_asymptotic_ratio`` as the
+      event-driven gas (measured 1.841 +- 0.019 here, 1.829 +- 0.008 with N = 4000,
+      against 1.743; event-driven 1.822 +- 0.008). The gap is the Maxwellian closure's;
+      a theory with the spin-velocity correlation could close it.
+    - rough needles: DSMC stays within about 1% of ``asymptotic_ratio`` (0.914 +- 0.003
+      here, 0.908 +- 0.003 with N = 4000, against 0.904), while the event-driven gas is
+      6.7% above. The gap is correlations (repeated collisions), which no closure of the
+      one-particle distribution has.
+
+    The bounds: DSMC's sphere excess is over 3% (the event-driven gap is 4.5%), its needle
+    deviation under a third of the event-driven 6.7%.
+    """
+    t_coll = 1.0 / theory.enskog_collision_frequency(1.0, packing_fraction=SPHERE_PHI)
+    spheres = [_dsmc_stage_ratio(sphere_gas(2000, SPHERE_PHI, rot_temperature=1.0, seed=s),
+                                 SPHERE_E, 0.0, np.geomspace(0.5, 3000, 120) * t_coll,
+                                 (SPHERE_STAGE, SPHERE_GRID[-1]), s) for s in range(1, 5)]
+    nu = theory.collision_frequency(1.0, 1.0, k=NEEDLE_K, density=NEEDLE_DENSITY)
+    needles = [_dsmc_stage_ratio(needle_gas(2000, NEEDLE_DENSITY, k=NEEDLE_K,
+                                            temperature=1.0, rot_temperature=1.0, seed=s),
+                                 NEEDLE_E, 0.0, np.geomspace(0.05, 1e6, 200) / nu,
+                                 (NEEDLE_STAGE, NEEDLE_GRID[-1]), s) for s in range(1, 5)]
+    sphere_theory = theory.sphere_asymptotic_ratio(SPHERE_E, 0.0, SPHERE_Q)
+    needle_theory = theory.asymptotic_ratio(NEEDLE_E, NEEDLE_K, beta=0.0)
+    s_dev = np.mean(spheres) / sphere_theory - 1.0
+    s_err = np.std(spheres, ddof=1) / 2.0 / sphere_theory
+    n_dev = np.mean(needles) / needle_theory - 1.0
+    assert s_dev > 0.03 and s_dev > 3 * s_err, (spheres, sphere_theory)
+    assert abs(n_dev) < 0.067 / 3, (needles, needle_theory)
+
+
 @pytest.mark.slow
 def test_needle_gap_is_the_repeated_collisions():
     """At ``beta = 0`` the simulated gas dissipates less than the theory says a gas at the
