@@ -123,10 +123,7 @@ def _predict(p, bk, i, now, direction, update_tree):
     start"). ``direction`` and ``update_tree`` are run-time values (``predict`` and
     ``cross`` pass them so): as constants numba would compile one copy for each.
 
-    ``advance`` (which also initialises) calls it from one place, so that one library
-    besides its own links it. Inlined there by numba, it cost more than it saved: numba's
-    inlining of the many small helpers then ran over the whole event loop, 7.5 s instead
-    of 1 s of a cold start (``docs/performance.md``, "Cold start").
+    ``advance``, which also initialises, is the one library besides its own that links it.
     """
     move_to(p, i, now)
     cx, cy, cz = cell_coords(bk, bk.cell[i])
@@ -353,93 +350,72 @@ def advance(p, bk, law, t_stop, collision_stop, max_events):
     ``EVENT_BUDGET`` (``max_events`` processed; call again) or ``NO_MORE_EVENTS``
     (nothing will ever happen and ``t_stop`` is infinite). With ``max_events =
     INITIALISE`` it initialises the scene instead (``initialise``) and returns
-    ``EVENT_BUDGET``.
-
-    Every prediction, the initial ones included, goes through the one call of
-    ``_predict`` at the end of an event: a compiled ``initialise`` of its own linked the
-    prediction's code and had LLVM optimise it again (``docs/performance.md``, "Cold
-    start").
+    ``EVENT_BUDGET``: a compiled ``initialise`` of its own linked the prediction's code
+    and had LLVM optimise it again (``docs/performance.md``, "Cold start").
     """
+    if max_events < 0:
+        _place_all(p, bk)
+        for i in range(p.pos.shape[0]):
+            predict(p, bk, i, 0.0, False)
+        tree_build(bk)
+        return Status.EVENT_BUDGET
     ctr = bk.counters[0]
     st = bk.settings[0]
-    init = max_events < 0
-    if init:
-        _place_all(p, bk)
-    for _ in range(1 if init else max_events):
-        # the predictions this event asks for: ``count`` particles, ``first`` then
-        # ``second`` (all of them in order when initialising), in ``direction``
-        count = 1
-        first = -1
-        second = -1
-        direction = np.int64(-1)
-        update_tree = np.bool_(True)
-        collided = False
-        t = 0.0
-        if init:
-            count = p.pos.shape[0]
-            update_tree = np.bool_(False)
+    for _ in range(max_events):
+        i = bk.tree[1]
+        t = bk.tree_time[1]
+        if t > t_stop:
+            synchronise(p, bk, t_stop)
+            return Status.REACHED_TIME
+        if t == np.inf:
+            return Status.NO_MORE_EVENTS
+        st.event_time = t
+        ctr.events += 1
+        if _prefetching(bk):
+            prefetch_event(p, bk, runner_up(bk))
+        if bk.cross_time[i] < bk.coll_time[i]:
+            ctr.crossings += 1
+            cross(p, bk, i, t)
+            continue
+        kind = bk.coll_kind[i]
+        if kind == EventKind.COLLISION:
+            j = bk.coll_partner[i]
+            if bk.coll_count[j] != bk.coll_pcount[i]:
+                # the partner changed course since the prediction
+                ctr.invalidated += 1
+                predict(p, bk, i, t)
+                continue
+            move_to(p, i, t)
+            move_to(p, j, t)
+            t_c = collision_time(bk.settings)
+            # TC model: a collision this soon after the last one is elastic
+            elastic = t - bk.tlast[i] < t_c or t - bk.tlast[j] < t_c
+            if elastic:
+                ctr.tc_elastic += 1
+            loss, vn = collide(p, bk, law, i, j, elastic)
+            st.energy -= loss
+            if st.horizon > 0.0 and st.energy < 0.5 * st.horizon_energy:
+                rebase_horizon(p, bk)
+            # the side of f = r_ij . (u_i x u_j) (symmetric in i, j) the pair came from:
+            # f' = |u_i x u_j| V.n at the contact, negative on the way in from f > 0
+            side = 1.0 if vn <= 0.0 else -1.0
+            bk.last_side[i] = side
+            bk.last_side[j] = side
+            bk.coll_count[i] += 1
+            bk.coll_count[j] += 1
+            bk.tlast[i] = t
+            bk.tlast[j] = t
+            bk.last_partner[i] = j
+            bk.last_partner[j] = i
+            ctr.collisions += 1
+            predict(p, bk, i, t)
+            predict(p, bk, j, t)
+            if ctr.collisions >= collision_stop:
+                synchronise(p, bk, t)
+                return Status.REACHED_COLLISIONS
         else:
-            i = bk.tree[1]
-            t = bk.tree_time[1]
-            if t > t_stop:
-                synchronise(p, bk, t_stop)
-                return Status.REACHED_TIME
-            if t == np.inf:
-                return Status.NO_MORE_EVENTS
-            st.event_time = t
-            ctr.events += 1
-            if _prefetching(bk):
-                prefetch_event(p, bk, runner_up(bk))
-            first = i
-            if bk.cross_time[i] < bk.coll_time[i]:
-                ctr.crossings += 1
-                direction = np.int64(bk.cross_dir[i])  # the crossing (``cross``)
-            else:
-                kind = bk.coll_kind[i]
-                if kind == EventKind.COLLISION:
-                    j = bk.coll_partner[i]
-                    if bk.coll_count[j] != bk.coll_pcount[i]:
-                        # the partner changed course since the prediction
-                        ctr.invalidated += 1
-                    else:
-                        move_to(p, i, t)
-                        move_to(p, j, t)
-                        t_c = collision_time(bk.settings)
-                        # TC model: a collision this soon after the last one is elastic
-                        elastic = t - bk.tlast[i] < t_c or t - bk.tlast[j] < t_c
-                        if elastic:
-                            ctr.tc_elastic += 1
-                        loss, vn = collide(p, bk, law, i, j, elastic)
-                        st.energy -= loss
-                        if st.horizon > 0.0 and st.energy < 0.5 * st.horizon_energy:
-                            rebase_horizon(p, bk)
-                        # the side of f = r_ij . (u_i x u_j) (symmetric in i, j) the pair
-                        # came from: f' = |u_i x u_j| V.n at the contact, negative on the
-                        # way in from f > 0
-                        side = 1.0 if vn <= 0.0 else -1.0
-                        bk.last_side[i] = side
-                        bk.last_side[j] = side
-                        bk.coll_count[i] += 1
-                        bk.coll_count[j] += 1
-                        bk.tlast[i] = t
-                        bk.tlast[j] = t
-                        bk.last_partner[i] = j
-                        bk.last_partner[j] = i
-                        ctr.collisions += 1
-                        second = j
-                        count = 2
-                        collided = True
-                elif kind == EventKind.HORIZON:
-                    # RECHECK: resume the undecided search from here; HORIZON: search
-                    # further
-                    ctr.horizons += 1
-        for q in range(count):
-            who = q if init else (first if q == 0 else second)
-            _predict(p, bk, who, t, direction, update_tree)
-        if init:
-            tree_build(bk)
-            return Status.EVENT_BUDGET
-        if collided and ctr.collisions >= collision_stop:
-            synchronise(p, bk, t)
-            return Status.REACHED_COLLISIONS
+            # RECHECK: resume the undecided search from here; HORIZON: search further
+            if kind == EventKind.HORIZON:
+                ctr.horizons += 1
+            predict(p, bk, i, t)
     return Status.EVENT_BUDGET
