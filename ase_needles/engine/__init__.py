@@ -205,7 +205,7 @@ class EventEngine:
         self.book.counters[0]["collisions"] = collisions
         self.particles.tref[:] = 0.0
         self.clock = float(time)
-        initialise(self.particles, self.book, self.law)
+        initialise(self.particles, self.book)
 
     @property
     def settings(self):

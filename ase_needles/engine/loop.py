@@ -122,8 +122,6 @@ def _predict(p, bk, i, now, direction, update_tree):
     loop with run-time bounds for both cost spheres 10% (``docs/performance.md``, "Cold
     start"). ``direction`` and ``update_tree`` are run-time values (``predict`` and
     ``cross`` pass them so): as constants numba would compile one copy for each.
-
-    ``advance``, which also initialises, is the one library besides its own that links it.
     """
     move_to(p, i, now)
     cx, cy, cz = cell_coords(bk, bk.cell[i])
@@ -229,24 +227,12 @@ def cross(p, bk, i, now):
     _predict(p, bk, i, now, bk.cross_dir[i], np.bool_(True))
 
 
-#: ``max_events`` that makes ``advance`` initialise instead (``initialise``)
-INITIALISE = -1
-
-
-def initialise(p, bk, law):
+@njit(**JIT)
+def initialise(p, bk):
     """Place every particle in its cell, predict every event and build the tree.
 
-    Positions must be wrapped into the box and all ``tref`` equal to 0. Done by
-    ``advance`` (``max_events = INITIALISE``), so that one compiled library holds the
-    prediction: a compiled ``initialise`` of its own linked all of the prediction's code
-    and had LLVM optimise it again (``docs/performance.md``, "Cold start").
+    Positions must be wrapped into the box and all ``tref`` equal to 0.
     """
-    advance(p, bk, law, 0.0, 0, INITIALISE)
-
-
-@njit(**JIT, inline="always")
-def _place_all(p, bk):
-    """Put every particle into the list of the cell that holds its position."""
     n = p.pos.shape[0]
     bk.head[:] = -1
     for i in range(n):
@@ -254,6 +240,9 @@ def _place_all(p, bk):
         cy = min(max(int(math.floor(p.pos[i, 1] / bk.cell_size[1])), 0), bk.ncell[1] - 1)
         cz = min(max(int(math.floor(p.pos[i, 2] / bk.cell_size[2])), 0), bk.ncell[2] - 1)
         cell_insert(bk, i, cell_flat(bk, cx, cy, cz))
+    for i in range(n):
+        predict(p, bk, i, 0.0, False)
+    tree_build(bk)
 
 
 @njit(**JIT)
@@ -348,17 +337,8 @@ def advance(p, bk, law, t_stop, collision_stop, max_events):
     ``REACHED_TIME`` (every particle synchronised to ``t_stop``, which becomes the
     clock's zero), ``REACHED_COLLISIONS`` (synchronised to the time of that collision),
     ``EVENT_BUDGET`` (``max_events`` processed; call again) or ``NO_MORE_EVENTS``
-    (nothing will ever happen and ``t_stop`` is infinite). With ``max_events =
-    INITIALISE`` it initialises the scene instead (``initialise``) and returns
-    ``EVENT_BUDGET``: a compiled ``initialise`` of its own linked the prediction's code
-    and had LLVM optimise it again (``docs/performance.md``, "Cold start").
+    (nothing will ever happen and ``t_stop`` is infinite).
     """
-    if max_events < 0:
-        _place_all(p, bk)
-        for i in range(p.pos.shape[0]):
-            predict(p, bk, i, 0.0, False)
-        tree_build(bk)
-        return Status.EVENT_BUDGET
     ctr = bk.counters[0]
     st = bk.settings[0]
     for _ in range(max_events):
