@@ -39,7 +39,7 @@ from scipy.integrate import solve_ivp
 
 from . import theory
 from .models import needle_kernels as nk
-from .vec import JIT, cross, dot, norm, scale
+from .vec import JIT, axpy, cross, dot, norm, scale
 
 #: standard-normal sample size of the rates' Monte Carlo quadrature
 SAMPLES = 400_000
@@ -59,18 +59,18 @@ def _draws(samples, seed):
 
 
 @njit(**JIT)
-def _unit(x, y, z):
-    r = math.sqrt(x * x + y * y + z * z)
-    return (x / r, y / r, z / r)
+def _axis(row, base):
+    """A unit axis from three standard normals of the sample."""
+    g = (row[base], row[base + 1], row[base + 2])
+    return scale(1.0 / norm(g), g)
 
 
 @njit(**JIT)
 def _spin_frame(u, g):
     """The unit spin direction ``w^`` (the part of ``g`` perpendicular to ``u``) and
     ``w^ x u``; ``g`` is the angular velocity's standard-normal draw."""
-    gp = (g[0] - dot(g, u) * u[0], g[1] - dot(g, u) * u[1], g[2] - dot(g, u) * u[2])
-    r = norm(gp)
-    wh = scale(1.0 / r, gp)
+    gp = axpy(-dot(g, u), u, g)
+    wh = scale(1.0 / norm(gp), gp)
     return gp, wh, cross(wh, u)
 
 
@@ -112,8 +112,8 @@ def _sums(draws, T_a, T_b, T_rot, restitution, length, mass, inertia):
     s_rot = 0.0
     for k in range(draws.shape[0]):
         row = draws[k]
-        u1 = _unit(row[2], row[3], row[4])
-        u2 = _unit(row[5], row[6], row[7])
+        u1 = _axis(row, 2)
+        u2 = _axis(row, 5)
         v1, w1, h1 = _needle(row, 8, u1, T_a, T_b, T_rot, mass, inertia)
         v2, w2, h2 = _needle(row, 14, u2, T_a, T_b, T_rot, mass, inertia)
         s1 = row[0] * length

@@ -36,16 +36,8 @@ from ase_needles.boltzmann import (
 )
 from ase_needles.laws import make_law
 from ase_needles.testing import rough_reference as ref
-
-
-def unit(rng):
-    x = rng.normal(size=3)
-    return x / np.linalg.norm(x)
-
-
-def perpendicular(rng, u, size):
-    w = rng.normal(size=3) * size
-    return w - (w @ u) * u
+from ase_needles.testing.twobody import random_perpendicular as perpendicular
+from ase_needles.testing.twobody import random_unit as unit
 
 
 def needle_case(rng):
