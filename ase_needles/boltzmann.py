@@ -180,6 +180,22 @@ def _bring_axes(axis, omega, tref, t):
             tref[i] = t
 
 
+@njit(**JIT, inline="always")
+def _next_candidate(rng, n, density, kmax, t, t_end, tally):
+    """The next candidate pair of the majorant process (rate ``N n K_max / 2``): the new
+    time and the pair, counted in ``tally[1]``; ``i = -1`` once ``t_end`` is passed or
+    nothing moves."""
+    rate = 0.5 * n * density * kmax
+    if rate <= 0.0:
+        return t_end, -1, -1
+    t += -math.log(1.0 - _uniform(rng)) / rate
+    if t >= t_end:
+        return t_end, -1, -1
+    tally[1] += 1.0
+    i, j = _pick_pair(rng, n)
+    return t, i, j
+
+
 @njit(**JIT)
 def _run_needles(vel, axis, omega, tref, mass, inertia, length, law, rough, rng, density,
                  t, t_end, max_candidates, bounds, tally):
@@ -197,14 +213,9 @@ def _run_needles(vel, axis, omega, tref, mass, inertia, length, law, rough, rng,
     for _ in range(max_candidates):
         lmax = bounds[2]
         kmax = lmax * lmax * 2.0 * (bounds[0] + bounds[1])
-        rate = 0.5 * n * density * kmax
-        if rate <= 0.0:
+        t, i, j = _next_candidate(rng, n, density, kmax, t, t_end, tally)
+        if i < 0:
             return t_end
-        t += -math.log(1.0 - _uniform(rng)) / rate
-        if t >= t_end:
-            return t_end
-        tally[1] += 1.0
-        i, j = _pick_pair(rng, n)
         v1 = row(vel, i)
         v2 = row(vel, j)
         w1 = row(omega, i)
@@ -270,14 +281,9 @@ def _run_spheres(vel, omega, mass, inertia, diameter, chi, law, rough, rng, dens
     for _ in range(max_candidates):
         dmax = bounds[1]
         kmax = 2.0 * math.pi * dmax * dmax * chi * 2.0 * bounds[0]
-        rate = 0.5 * n * density * kmax
-        if rate <= 0.0:
+        t, i, j = _next_candidate(rng, n, density, kmax, t, t_end, tally)
+        if i < 0:
             return t_end
-        t += -math.log(1.0 - _uniform(rng)) / rate
-        if t >= t_end:
-            return t_end
-        tally[1] += 1.0
-        i, j = _pick_pair(rng, n)
         v1 = row(vel, i)
         v2 = row(vel, j)
         d12 = 0.5 * (diameter[i] + diameter[j])
