@@ -30,6 +30,16 @@ Ruiz-Montero & Moreno, PRE 55, 2846 (1997) simulated by DSMC). With
 
 ``usf_reduced_shear_rate(e)`` gives ``a*``, ``usf_temperature(a, ...)`` the steady
 temperature at a shear rate and ``usf_pressure_tensor`` the steady ``P_ij``.
+
+Gaussian closure (dilute, Boltzmann)
+------------------------------------
+The distribution taken as the anisotropic Maxwellian whose second moment is the pressure
+tensor, ``f = n N(0, P/(n m))``; its collision moments are exact for it (all orders in
+the anisotropy, not only Grad's linear one) and reduce to a quadrature over the directions
+of the relative velocity (``gaussian_collision_moments``). ``usf_gaussian_closure(e)``
+solves the steady moment equations with them. It reproduces Grad's solution as
+``e -> 1`` and most of the cooling rate Grad's linear theory misses at strong
+inelasticity (``docs/shear.md``, "Which is right").
 """
 
 import math
@@ -256,7 +266,120 @@ def usf_pressure_tensor(restitution, *, T=1.0, packing_fraction=None, number_den
     return P
 
 
+# ---------------------------------------------------------------------------------------
+# uniform shear flow of inelastic smooth spheres (Gaussian closure, Boltzmann)
+
+
+def _sphere_rule(order):
+    """Directions and weights integrating smooth functions on the unit sphere: Gauss-
+    Legendre in ``cos theta`` times the trapezoid rule in ``phi`` (weights sum to 4 pi)."""
+    x, w = np.polynomial.legendre.leggauss(order)
+    ph = np.arange(2 * order) * (math.pi / order)
+    st = np.sqrt(1.0 - x * x)
+    u = np.stack([np.outer(st, np.cos(ph)), np.outer(st, np.sin(ph)),
+                  np.outer(x, np.ones_like(ph))], axis=-1).reshape(-1, 3)
+    return u, np.repeat(w, len(ph)) * (math.pi / order)
+
+
+def gaussian_collision_moments(second_moment, restitution, *, number_density=1.0,
+                               diameter=1.0, order=48):
+    """Collisional rate of change of ``<c_i c_j>`` per particle in a dilute gas of smooth
+    inelastic spheres whose velocities are Gaussian with mean 0 and second moment ``C``.
+
+    With ``v1' = v1 - (1 + e)/2 (g . n) n`` and the centre-of-mass velocity averaged out
+    (independent of the relative velocity ``g ~ N(0, 2C)`` for equal masses), the hemisphere
+    integrals over the contact normal are done in closed form and
+
+        (d<c_i c_j>/dt)_coll = n sigma^2 < A g g_i g_j + B g^3 delta_ij >,
+        A = pi (1 + e)(e - 3) / 16,  B = pi (1 + e)^2 / 48;
+
+    the Gaussian average is ``8 / ((2 pi)^(3/2) sqrt(det 2C)) int dOmega u_i u_j /
+    (u . (2C)^-1 u)^3`` over unit vectors ``u`` (the radial integral done exactly), by
+    quadrature (``docs/shear.md``, "Gaussian closure").
+
+    Parameters
+    ----------
+    second_moment : (3, 3) array_like
+        ``C = <c c>`` (``P / (n m)``), symmetric positive definite.
+    restitution : float
+    number_density, diameter : float
+    order : int
+        Gauss-Legendre points in ``cos theta`` (exponential convergence: at the
+        anisotropy of ``e = 0.5``, 32 give ``1e-11`` and 48 ``1e-14`` of the largest
+        entry).
+
+    Returns
+    -------
+    (3, 3) ndarray
+        The collisional ``d<c_i c_j>/dt``; minus half its trace is the energy lost per
+        particle per unit time (mass 1).
+    """
+    e = _restitution(restitution)
+    C = np.asarray(second_moment, dtype=float)
+    if C.shape != (3, 3) or not np.allclose(C, C.T) or np.any(np.linalg.eigvalsh(C) <= 0):
+        raise ValueError("second_moment must be a symmetric positive definite 3x3 matrix")
+    sigma = _positive("diameter", diameter)
+    n = _positive("number_density", number_density)
+    u, w = _sphere_rule(int(order))
+    S = 2.0 * C
+    s = np.einsum("ki,ij,kj->k", u, np.linalg.inv(S), u)
+    M = np.einsum("k,ki,kj->ij", w / s**3, u, u) * 8.0 / (
+        (2.0 * math.pi) ** 1.5 * math.sqrt(np.linalg.det(S)))
+    A = math.pi * (1.0 + e) * (e - 3.0) / 16.0
+    B = math.pi * (1.0 + e) ** 2 / 48.0
+    return n * sigma**2 * (A * M + B * np.trace(M) * np.eye(3))
+
+
+def usf_gaussian_closure(restitution, *, order=48):
+    """Steady uniform shear flow of dilute inelastic spheres in the Gaussian closure.
+
+    Solves ``-a (d_ix C_jy + d_jx C_iy) + J_ij(C) = 0`` (``J`` from
+    ``gaussian_collision_moments``) at ``T = 1`` (``trace C = 3``) for ``a``,
+    ``C_xx``, ``C_yy``, ``C_xy``; ``C_zz = 3 - C_xx - C_yy`` need not equal ``C_yy``.
+    Dimensionless results depend on ``e`` only.
+
+    Returns
+    -------
+    dict
+        ``reduced_shear_rate`` (``a* = a / nu_0(T)``), ``pressure_tensor`` (``P / p``,
+        3x3), ``cooling_rate`` (``zeta* = zeta / nu_0``) and ``viscosity_ratio``
+        (``eta / eta_1 = -P_xy / (p a*)``).
+    """
+    from scipy.optimize import fsolve
+
+    e = _restitution(restitution)
+    if e == 1.0:
+        raise ValueError("restitution=1: elastic spheres have no steady shear flow "
+                         "without a thermostat")
+    nu0 = viscosity_collision_frequency(1.0, number_density=1.0)
+
+    def tensor(x):
+        cxx, cyy, cxy = x[1:]
+        return np.array([[cxx, cxy, 0.0], [cxy, cyy, 0.0], [0.0, 0.0, 3.0 - cxx - cyy]])
+
+    def residual(x):
+        a = x[0] * nu0
+        C = tensor(x)
+        if np.any(np.linalg.eigvalsh(C) <= 0):
+            return np.full(4, 1e3)
+        J = gaussian_collision_moments(C, e, order=order)
+        return np.array([J[0, 0] - 2.0 * a * C[0, 1], J[1, 1], J[2, 2],
+                         J[0, 1] - a * C[1, 1]]) / nu0
+
+    G = usf_pressure_tensor(e)
+    x0 = [usf_reduced_shear_rate(e), G[0, 0], G[1, 1], G[0, 1]]
+    x, info, ok, msg = fsolve(residual, x0, full_output=True, xtol=1e-13)
+    if ok != 1 or np.max(np.abs(residual(x))) > 1e-10:
+        raise RuntimeError(f"Gaussian closure did not converge at e = {e}: {msg}")
+    C = tensor(x)
+    J = gaussian_collision_moments(C, e, order=order)
+    return {"reduced_shear_rate": float(x[0]), "pressure_tensor": C,
+            "cooling_rate": float(-np.trace(J) / 3.0 / nu0),
+            "viscosity_ratio": float(-C[0, 1] / x[0])}
+
+
 __all__ = ["SONINE_VISCOSITY_FACTOR", "number_density", "chapman_enskog_viscosity",
            "enskog_viscosity", "viscosity_collision_frequency", "usf_beta",
            "usf_cooling_rate", "usf_reduced_shear_rate", "usf_viscosity_ratio",
-           "usf_temperature", "usf_pressure_tensor"]
+           "usf_temperature", "usf_pressure_tensor", "gaussian_collision_moments",
+           "usf_gaussian_closure"]

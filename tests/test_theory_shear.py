@@ -249,6 +249,77 @@ def test_usf_energy_balance_and_viscosity():
     assert ts.usf_reduced_shear_rate(1.0) == 0.0
 
 
+# the pressure tensor over p of the DSMC steady state at e = 0.5 (docs/shear.md): an
+# anisotropy far from Grad's linear regime
+_SHEARED = np.array([[1.6694, -0.5740, 0.0], [-0.5740, 0.6353, 0.0], [0.0, 0.0, 0.6953]])
+
+
+def test_gaussian_collision_moments_from_the_collision_rule():
+    """The quadrature of ``gaussian_collision_moments`` against Monte Carlo over the
+    collision rule itself: pairs drawn from the anisotropic Gaussian of the sheared state
+    above (``n = sigma = 1``), the normal uniform (``4 pi``, both orientations, weight
+    ``|g . n| / 2``), ``d<c_i c_j>/dt`` from particle 1's change; all six components within
+    4 batch errors (and the energy loss within 1 %)."""
+    rng = np.random.default_rng(12)
+    e = 0.5
+    L = np.linalg.cholesky(_SHEARED)
+    batches = []
+    for _ in range(BATCHES):
+        v1, v2, n = _pairs(rng, 250_000)
+        v1, v2 = v1 @ L.T, v2 @ L.T
+        u1, _, _, gn = _collide(v1, v2, n, e)
+        w = 4 * math.pi * np.abs(gn) / 2
+        batches.append(np.einsum("k,ki,kj->ij", w, u1, u1) / len(w)
+                       - np.einsum("k,ki,kj->ij", w, v1, v1) / len(w))
+    mc, err = _batch_mean(batches)
+    J = ts.gaussian_collision_moments(_SHEARED, e)
+    assert np.all(np.abs(J - mc) < 4 * err + 1e-12), (J, mc, err)
+    assert np.trace(J) == pytest.approx(np.trace(mc), rel=0.01)
+    # the quadrature has converged: a coarser rule agrees to 1e-10 of the largest entry
+    coarse = ts.gaussian_collision_moments(_SHEARED, e, order=32)
+    assert np.abs(coarse - J).max() < 1e-10 * np.abs(J).max()
+
+
+def test_gaussian_closure_reduces_to_grad_near_the_isotropic_state():
+    """At ``C = 1`` the cooling rate is ``(5/12)(1 - e^2) nu_0`` and the traceless part
+    vanishes (to quadrature round-off); the response of ``J`` to a small traceless
+    ``Pi_xy`` is Grad's ``-beta nu_0 Pi_xy`` (the Gaussian and Grad's distribution agree
+    to first order in ``Pi``: central difference, error ``O(eps^2)``)."""
+    nu0 = ts.viscosity_collision_frequency(1.0, number_density=1.0)
+    for e in (0.9, 0.5):
+        J = ts.gaussian_collision_moments(np.eye(3), e)
+        assert -np.trace(J) / 3 / nu0 == pytest.approx(ts.usf_cooling_rate(e), rel=1e-12)
+        assert J - np.trace(J) / 3 * np.eye(3) == pytest.approx(np.zeros((3, 3)), abs=1e-12)
+        eps = 1e-4
+        C = np.eye(3)
+        C[0, 1] = C[1, 0] = eps
+        Jp = ts.gaussian_collision_moments(C, e)
+        C[0, 1] = C[1, 0] = -eps
+        Jm = ts.gaussian_collision_moments(C, e)
+        assert -(Jp - Jm)[0, 1] / (2 * eps) / nu0 == pytest.approx(ts.usf_beta(e),
+                                                                   rel=1e-7)
+
+
+def test_gaussian_closure_steady_state():
+    """The closure's steady state: its own moment equations hold (energy balance
+    ``-a* P_xy/p = (3/2) zeta*``); as ``e -> 1`` it tends to Grad's solution (relative
+    gap in ``a*`` falling like ``1 - e``: 1.3 % at ``e = 0.9``, 0.13 % at 0.99); at ``e = 0.5`` it
+    cools faster than the Maxwellian (``zeta*`` 6.6 % above) and gives ``P_zz > P_yy``
+    (the normal-stress difference Grad's linear theory has not)."""
+    for e in (0.99, 0.9, 0.5):
+        g = ts.usf_gaussian_closure(e)
+        a, P = g["reduced_shear_rate"], g["pressure_tensor"]
+        assert -a * P[0, 1] == pytest.approx(1.5 * g["cooling_rate"], rel=1e-9)
+        assert np.trace(P) == pytest.approx(3.0, rel=1e-14)
+        assert g["viscosity_ratio"] == pytest.approx(-P[0, 1] / a, rel=1e-14)
+    gap = [ts.usf_gaussian_closure(e)["reduced_shear_rate"] / ts.usf_reduced_shear_rate(e)
+           - 1 for e in (0.9, 0.99)]
+    assert 0.08 < gap[1] / gap[0] < 0.12, gap
+    g = ts.usf_gaussian_closure(0.5)
+    assert 1.05 < g["cooling_rate"] / ts.usf_cooling_rate(0.5) < 1.08
+    assert g["pressure_tensor"][2, 2] - g["pressure_tensor"][1, 1] > 0.03
+
+
 @pytest.mark.parametrize("call, field", [
     (lambda: ts.chapman_enskog_viscosity(-1.0), "T"),
     (lambda: ts.chapman_enskog_viscosity(1.0, diameter=0.0), "diameter"),
@@ -258,6 +329,8 @@ def test_usf_energy_balance_and_viscosity():
     (lambda: ts.usf_temperature(1.0, restitution=0.5), "packing_fraction"),
     (lambda: ts.usf_temperature(1.0, restitution=1.0, number_density=1.0), "restitution"),
     (lambda: ts.usf_temperature(-1.0, restitution=0.5, number_density=1.0), "shear_rate"),
+    (lambda: ts.gaussian_collision_moments(-np.eye(3), 0.5), "second_moment"),
+    (lambda: ts.usf_gaussian_closure(1.0), "restitution"),
 ])
 def test_bad_input_names_the_field(call, field):
     with pytest.raises(ValueError, match=field):
