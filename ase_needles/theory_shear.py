@@ -378,8 +378,149 @@ def usf_gaussian_closure(restitution, *, order=48):
             "viscosity_ratio": float(-C[0, 1] / x[0])}
 
 
+def _truncated_moments(mean, sd):
+    """``E[Theta(Y) Y^p]``, ``p = 0..3``, of ``Y ~ N(mean, sd^2)`` (elementwise)."""
+    from scipy.special import ndtr
+
+    z = mean / sd
+    Phi = ndtr(z)
+    phi = np.exp(-0.5 * z * z) / math.sqrt(2.0 * math.pi)
+    m, s = mean, sd
+    return (Phi, m * Phi + s * phi, (m * m + s * s) * Phi + m * s * phi,
+            (m**3 + 3.0 * m * s * s) * Phi + (m * m + 2.0 * s * s) * s * phi)
+
+
+def enskog_gaussian_moments(second_moment, restitution, *, shear_rate, number_density,
+                            contact_value=1.0, diameter=1.0, order=48):
+    """Collision moments of Enskog's equation in uniform shear flow, Gaussian velocities.
+
+    Particle 1 at ``r``, its partner at contact at ``r + sigma k`` (``k`` a unit vector),
+    both peculiar velocities drawn from ``N(0, C)`` (mass 1): the partner's lab velocity
+    carries the flow ``a sigma k_y`` more, so the relative velocity at contact is ``g =
+    w - a sigma k_y e_x`` with ``w = c_1 - c_2 ~ N(0, 2C)``. With ``X = w . k`` (variance
+    ``s_k^2 = k . 2C . k``), ``Y = g . k = X - mu``, ``mu = a sigma k_x k_y``, and
+    ``E[w | X] = 2C k X / s_k^2``, the per-particle collisional change of ``<c_i c_j>``
+    and the collisional-transfer pressure tensor are sphere integrals of truncated
+    Gaussian moments ``M_p = E[Theta(Y) Y^p]`` (closed forms):
+
+        J_ij = chi n sigma^2 int dk [-(1 + e)/4 (k_i q_j + q_i k_j)(M_3 + mu M_2)/s_k^2
+                                     + (1 + e)^2/4 M_3 k_i k_j],      q = 2C k,
+        P^c_ij = chi n^2 sigma^3 (1 + e)/4 int dk k_i k_j M_2
+
+    (``P^c`` is the mean of ``r_ij (x) Delta p_i`` per unit volume and time, the
+    engine's ``collision_virial``). At ``a = 0`` and ``chi = 1`` ``J`` is
+    ``gaussian_collision_moments``; at equilibrium ``P^c = 4 phi chi n T 1``
+    (``docs/shear.md``, "Enskog: the Gaussian closure with collisional transfer").
+
+    Parameters
+    ----------
+    second_moment : (3, 3) array_like
+        ``C = <c c>`` of the peculiar velocities.
+    restitution : float
+    shear_rate : float
+        ``a`` of ``u_x = a y``.
+    number_density, contact_value, diameter : float
+        ``n``, ``chi`` (the pair correlation at contact) and ``sigma``.
+    order : int
+        Gauss-Legendre points in ``cos theta``.
+
+    Returns
+    -------
+    J : (3, 3) ndarray
+        Collisional ``d<c_i c_j>/dt`` per particle.
+    Pc : (3, 3) ndarray
+        Collisional-transfer pressure tensor.
+    """
+    e = _restitution(restitution)
+    C = np.asarray(second_moment, dtype=float)
+    if C.shape != (3, 3) or not np.allclose(C, C.T) or np.any(np.linalg.eigvalsh(C) <= 0):
+        raise ValueError("second_moment must be a symmetric positive definite 3x3 matrix")
+    a = float(shear_rate)
+    if not math.isfinite(a):
+        raise ValueError(f"shear_rate must be finite, got {shear_rate!r}")
+    n = _positive("number_density", number_density)
+    chi = _positive("contact_value", contact_value)
+    sigma = _positive("diameter", diameter)
+    k, w = _sphere_rule(int(order))
+    q = k @ (2.0 * C)
+    s2 = np.einsum("ki,ki->k", k, q)
+    mu = a * sigma * k[:, 0] * k[:, 1]
+    _, _, M2, M3 = _truncated_moments(-mu, np.sqrt(s2))
+    first = w * (M3 + mu * M2) / s2
+    J = -(1.0 + e) / 4.0 * (np.einsum("k,ki,kj->ij", first, k, q)
+                            + np.einsum("k,ki,kj->ij", first, q, k))
+    J += (1.0 + e) ** 2 / 4.0 * np.einsum("k,ki,kj->ij", w * M3, k, k)
+    Pc = n * n * sigma**3 * chi * (1.0 + e) / 4.0 * np.einsum("k,ki,kj->ij", w * M2, k, k)
+    return chi * n * sigma**2 * J, Pc
+
+
+def usf_enskog_gaussian(restitution, packing_fraction, *, order=48):
+    """Steady uniform shear flow of inelastic spheres in Enskog's theory, Gaussian closure.
+
+    Solves ``-a (d_ix C_jy + d_jx C_iy) + J_ij(C, a) = 0`` with
+    ``enskog_gaussian_moments`` (the Carnahan-Starling ``chi``, ``sigma = m = 1``) at
+    ``T = 1`` for ``a``, ``C_xx``, ``C_yy``, ``C_xy``: the kinetic moments' balance,
+    whose trace is the energy balance ``-a (P^k_xy + P^c_xy) = (3/2) n T zeta`` (the
+    work on the collisional stress enters through the shifted contacts). At
+    ``packing_fraction -> 0`` it is ``usf_gaussian_closure``.
+
+    Returns
+    -------
+    dict
+        ``reduced_shear_rate`` (``a* = a / nu_0(T)``, ``T`` the kinetic temperature),
+        ``reduced_shear_rate_chi`` (``a* / chi``, the number to compare with the dilute
+        closures), ``kinetic_pressure_tensor`` (``P^k / (n T)``),
+        ``pressure_tensor`` (``(P^k + P^c) / (n T)``), ``contact_value``.
+    """
+    from scipy.optimize import fsolve
+
+    e = _restitution(restitution)
+    if e == 1.0:
+        raise ValueError("restitution=1: elastic spheres have no steady shear flow "
+                         "without a thermostat")
+    phi = _packing(packing_fraction)
+    if phi == 0.0:
+        g = usf_gaussian_closure(e, order=order)
+        return {"reduced_shear_rate": g["reduced_shear_rate"],
+                "reduced_shear_rate_chi": g["reduced_shear_rate"],
+                "kinetic_pressure_tensor": g["pressure_tensor"],
+                "pressure_tensor": g["pressure_tensor"], "contact_value": 1.0}
+    n = number_density(phi)
+    chi = contact_value(phi)
+    nu0 = viscosity_collision_frequency(1.0, number_density=n)
+
+    def tensor(x):
+        cxx, cyy, cxy = x[1:]
+        return np.array([[cxx, cxy, 0.0], [cxy, cyy, 0.0], [0.0, 0.0, 3.0 - cxx - cyy]])
+
+    def residual(x):
+        a = x[0] * chi * nu0
+        C = tensor(x)
+        if np.any(np.linalg.eigvalsh(C) <= 0):
+            return np.full(4, 1e3)
+        J, _ = enskog_gaussian_moments(C, e, shear_rate=a, number_density=n,
+                                       contact_value=chi, order=order)
+        return np.array([J[0, 0] - 2.0 * a * C[0, 1], J[1, 1], J[2, 2],
+                         J[0, 1] - a * C[1, 1]]) / (chi * nu0)
+
+    g = usf_gaussian_closure(e, order=order)
+    G = g["pressure_tensor"]
+    x0 = [g["reduced_shear_rate"], G[0, 0], G[1, 1], G[0, 1]]
+    x, info, ok, msg = fsolve(residual, x0, full_output=True, xtol=1e-13)
+    if ok != 1 or np.max(np.abs(residual(x))) > 1e-10:
+        raise RuntimeError(f"Enskog Gaussian closure did not converge at e = {e}, "
+                           f"phi = {phi}: {msg}")
+    C = tensor(x)
+    a = x[0] * chi * nu0
+    _, Pc = enskog_gaussian_moments(C, e, shear_rate=a, number_density=n,
+                                    contact_value=chi, order=order)
+    return {"reduced_shear_rate": float(x[0] * chi), "reduced_shear_rate_chi": float(x[0]),
+            "kinetic_pressure_tensor": C, "pressure_tensor": C + Pc / n,
+            "contact_value": chi}
+
+
 __all__ = ["SONINE_VISCOSITY_FACTOR", "number_density", "chapman_enskog_viscosity",
            "enskog_viscosity", "viscosity_collision_frequency", "usf_beta",
            "usf_cooling_rate", "usf_reduced_shear_rate", "usf_viscosity_ratio",
            "usf_temperature", "usf_pressure_tensor", "gaussian_collision_moments",
-           "usf_gaussian_closure"]
+           "usf_gaussian_closure", "enskog_gaussian_moments", "usf_enskog_gaussian"]

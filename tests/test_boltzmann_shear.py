@@ -99,6 +99,49 @@ def test_elastic_viscosity_at_weak_shear_is_chapman_enskog():
     assert out["T"] == pytest.approx(1.0, abs=0.02)  # rescaled every quarter collision
 
 
+def test_collisions_are_those_of_the_boltzmann_equation_of_its_own_velocities():
+    """In the steady state at ``e = 0.5`` (far from Gaussian: ``zeta`` 9.6 % above the
+    Maxwellian's) the DSMC's collision rate and energy loss per particle equal the
+    Boltzmann integrals over its own velocities, ``n sigma^2 int dn Theta (g.n) (g.n)
+    [1, m (1 - e^2)(g.n)^2 / 8]`` averaged over pairs of distinct particles of
+    three snapshots per block (plain NumPy Monte Carlo, normals uniform): the check that
+    the majorant windows and the lazy drift leave the collision sampling exact. The
+    ratios DSMC / Monte Carlo per block are 1 within 4 standard errors over the blocks
+    (each under 0.8 %), so a rate or loss off by 3 % fails."""
+    atoms = sphere_gas(2000, 0.01, seed=6)
+    N = len(atoms)
+    n = N / atoms.get_volume()
+    e = 0.5
+    a = ts.usf_reduced_shear_rate(e) * ts.viscosity_collision_frequency(1.0,
+                                                                       number_density=n)
+    gas = ShearedDSMC(atoms, shear_rate=a, restitution=e, contact_value=1.0, seed=6)
+    tau = 1 / (4 * n * math.sqrt(math.pi))
+    gas.sample(np.array([100 * tau]))
+    rng = np.random.default_rng(6)
+    rate, loss = [], []
+    for _ in range(BLOCKS):
+        c0, d0, t0 = gas.collisions, gas.tally[2], gas.time
+        mc = np.zeros(2)
+        for _ in range(3):  # snapshots through the block: the temperature drifts in it
+            gas.sample(np.array([gas.time + 5 * tau]))
+            V = gas.peculiar_velocities()
+            i, j = rng.integers(0, N, (2, 60_000))
+            keep = i != j
+            normal = rng.standard_normal((int(keep.sum()), 3))
+            normal /= np.linalg.norm(normal, axis=1)[:, None]
+            gn = np.abs(np.einsum("ij,ij->i", V[i[keep]] - V[j[keep]], normal))
+            # 4 pi over the sphere, halved for the two orientations of one collision
+            mc += n * 2 * math.pi * np.array([np.mean(gn),
+                                              np.mean(gn**3) * (1 - e * e) / 8]) / 3
+        dt = gas.time - t0
+        rate.append(2 * (gas.collisions - c0) / N / dt / mc[0])
+        loss.append((gas.tally[2] - d0) / N / dt / mc[1])
+    for ratio in (rate, loss):
+        r, dr = _blocks(ratio)
+        assert abs(r - 1) < 4 * dr, (r, dr)
+        assert dr < 0.008
+
+
 def test_bad_input_names_the_field():
     atoms = sphere_gas(20, 0.01, seed=0)
     with pytest.raises(ValueError, match="shear_rate"):

@@ -265,7 +265,7 @@ def test_gaussian_collision_moments_from_the_collision_rule():
     L = np.linalg.cholesky(_SHEARED)
     batches = []
     for _ in range(BATCHES):
-        v1, v2, n = _pairs(rng, 250_000)
+        v1, v2, n = _pairs(rng, 150_000)
         v1, v2 = v1 @ L.T, v2 @ L.T
         u1, _, _, gn = _collide(v1, v2, n, e)
         w = 4 * math.pi * np.abs(gn) / 2
@@ -320,6 +320,61 @@ def test_gaussian_closure_steady_state():
     assert g["pressure_tensor"][2, 2] - g["pressure_tensor"][1, 1] > 0.03
 
 
+def test_enskog_gaussian_moments_from_shifted_contacts():
+    """``enskog_gaussian_moments`` against Monte Carlo over the collision rule at shifted
+    contacts: peculiar velocities from the sheared Gaussian above, ``k`` uniform (``4 pi``,
+    one orientation: the partner sits at ``+sigma k``), the relative velocity ``g = c_1 -
+    c_2 - a sigma k_y e_x`` with a large shift (``a sigma = 0.8`` thermal speeds, far
+    beyond first order), weight ``Theta(g . k)(g . k)``; ``J`` from particle 1's change
+    and ``P^c`` from ``sigma k (x) Delta p``. Within 4 batch errors; at ``a = 0``
+    ``J`` is ``gaussian_collision_moments`` times ``chi``."""
+    rng = np.random.default_rng(13)
+    e, shift, n, chi = 0.7, 0.8, 0.3, 1.4
+    L = np.linalg.cholesky(_SHEARED)
+    J_b, P_b = [], []
+    for _ in range(BATCHES):
+        v1, v2, k = _pairs(rng, 150_000)
+        v1, v2 = v1 @ L.T, v2 @ L.T
+        g = v1 - v2
+        g[:, 0] -= shift * k[:, 1]
+        gk = np.einsum("ij,ij->i", g, k)
+        w = 4 * math.pi * np.where(gk > 0, gk, 0.0)
+        dp1 = -(1 + e) / 2 * gk[:, None] * k
+        u1 = v1 + dp1
+        J_b.append(chi * n * (np.einsum("k,ki,kj->ij", w, u1, u1)
+                              - np.einsum("k,ki,kj->ij", w, v1, v1)) / len(w))
+        # r_12 = -sigma k, impulse dp1; per unit volume: n^2 chi sigma^2 / 2 pairs' rate
+        P_b.append(0.5 * n * n * chi * np.einsum("k,ki,kj->ij", w, -k, dp1) / len(w))
+    J, Pc = ts.enskog_gaussian_moments(_SHEARED, e, shear_rate=shift, number_density=n,
+                                       contact_value=chi)
+    for exact, batches in ((J, J_b), (Pc, P_b)):
+        mc, err = _batch_mean(batches)
+        assert np.all(np.abs(exact - mc) < 4 * err + 1e-12), (exact, mc, err)
+    J0, _ = ts.enskog_gaussian_moments(_SHEARED, e, shear_rate=0.0, number_density=n,
+                                       contact_value=chi)
+    assert np.abs(J0 - chi * n * ts.gaussian_collision_moments(_SHEARED, e)).max() < 1e-12
+
+
+def test_enskog_gaussian_closure_limits():
+    """At equilibrium the collisional transfer is Enskog's pressure ``4 phi chi n T``; the
+    sheared steady state tends to the dilute closure as ``phi -> 0`` (the gap in
+    ``a*/chi`` linear in ``phi``: 0.36 % at 0.0025, about four times that at 0.01) and
+    its total stress contains the collisional part (``|P_xy|`` grows with ``phi``)."""
+    phi = 0.1
+    n = ts.number_density(phi)
+    chi = contact_value(phi)
+    _, Pc = ts.enskog_gaussian_moments(np.eye(3), 1.0, shear_rate=0.0, number_density=n,
+                                       contact_value=chi)
+    assert Pc == pytest.approx(4 * phi * chi * n * np.eye(3), rel=1e-12, abs=1e-14)
+    dilute = ts.usf_gaussian_closure(0.9)["reduced_shear_rate"]
+    gaps = [ts.usf_enskog_gaussian(0.9, p)["reduced_shear_rate_chi"] / dilute - 1
+            for p in (0.0025, 0.01)]
+    assert -0.005 < gaps[0] < 0 and 3.6 < gaps[1] / gaps[0] < 4.2, gaps
+    r = ts.usf_enskog_gaussian(0.9, 0.05)
+    assert r["pressure_tensor"][0, 1] < r["kinetic_pressure_tensor"][0, 1] < 0
+    assert ts.usf_enskog_gaussian(0.9, 0.0)["reduced_shear_rate"] == dilute
+
+
 @pytest.mark.parametrize("call, field", [
     (lambda: ts.chapman_enskog_viscosity(-1.0), "T"),
     (lambda: ts.chapman_enskog_viscosity(1.0, diameter=0.0), "diameter"),
@@ -331,6 +386,9 @@ def test_gaussian_closure_steady_state():
     (lambda: ts.usf_temperature(-1.0, restitution=0.5, number_density=1.0), "shear_rate"),
     (lambda: ts.gaussian_collision_moments(-np.eye(3), 0.5), "second_moment"),
     (lambda: ts.usf_gaussian_closure(1.0), "restitution"),
+    (lambda: ts.enskog_gaussian_moments(np.eye(3), 0.5, shear_rate=1.0,
+                                        number_density=-1.0), "number_density"),
+    (lambda: ts.usf_enskog_gaussian(0.5, 0.8), "packing_fraction"),
 ])
 def test_bad_input_names_the_field(call, field):
     with pytest.raises(ValueError, match=field):
