@@ -60,6 +60,14 @@ def collision_time(number_density, T=1.0):
     return 1.0 / (4.0 * number_density * math.sqrt(math.pi * T))
 
 
+def advance_to(engine, t):
+    """``engine.advance`` until the clock is at ``t``: one call stops after an event budget
+    (``Status.EVENT_BUDGET``) with the clock behind, and counters read then would
+    belong to an earlier time."""
+    while engine.advance(time=t) != eng.Status.REACHED_TIME:
+        pass
+
+
 def event_driven(n, phi, e, seed, equilibrate, duration, samples_per_time=4):
     """One event-driven run of uniform shear flow; returns the measured means.
 
@@ -87,7 +95,7 @@ def event_driven(n, phi, e, seed, equilibrate, duration, samples_per_time=4):
                              collision_time=0.0, graze=1e-6, boundary=boundary)
     p = engine.particles
     tau = collision_time(density)
-    engine.advance(time=equilibrate * tau)
+    advance_to(engine, equilibrate * tau)
     w0, c0, t0 = boundary.virial.copy(), engine.collisions, time.perf_counter()
     times = equilibrate * tau + np.arange(1, int(duration * samples_per_time) + 1) * (
         tau / samples_per_time)
@@ -95,7 +103,7 @@ def event_driven(n, phi, e, seed, equilibrate, duration, samples_per_time=4):
     counts = np.zeros(SLABS)
     vx_sum = np.zeros(SLABS)
     for t in times:
-        engine.advance(time=t)
+        advance_to(engine, t)
         y = p.pos[:, 1]
         c = p.vel.copy()
         c[:, 0] -= a * (y - 0.5 * box[1])
