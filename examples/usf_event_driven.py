@@ -202,6 +202,7 @@ def main(argv=None):
                 row = {"phi": phi, "e": e, "grad": grad, "gauss": gauss,
                        "enskog": enskog["reduced_shear_rate_chi"],
                        "ed": mean_error([r["a_star_chi"] for r in ed]),
+                       "Pk": mean_error(Pk),
                        "dsmc": mean_error([r["a_star_chi"] for r in mc])}
                 rows.append(row)
                 print(f"{e:4.2f} {fmt([r['a_star_chi'] for r in ed]):>12} "
@@ -230,24 +231,49 @@ def figure(rows, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(5.5, 4))
-    es = np.linspace(0.45, 0.98, 60)
-    ax.plot(es, [ts.usf_reduced_shear_rate(x) for x in es], "k-", label="Grad (linear)")
-    ax.plot(es, [ts.usf_gaussian_closure(x)["reduced_shear_rate"] for x in es], "k--",
-            label="Gaussian closure")
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
+    es = np.linspace(0.45, 0.98, 40)
+    grad = np.array([ts.usf_reduced_shear_rate(x) for x in es])
+    closure = [ts.usf_gaussian_closure(x) for x in es]
+    gauss = np.array([c["reduced_shear_rate"] for c in closure])
+    # T / T_Grad = (a*_Grad / a*)^2 at a fixed shear rate
+    left.axhline(1.0, color="k", lw=1, label="Grad (linear)")
+    left.plot(es, (grad / gauss) ** 2, "k--", label="Gaussian closure (dilute)")
     for phi, marker in zip(sorted({r["phi"] for r in rows}), "os^v", strict=False):
         sel = [r for r in rows if r["phi"] == phi]
-        ax.errorbar([r["e"] for r in sel], [r["ed"][0] for r in sel],
-                    [r["ed"][1] for r in sel], fmt=marker, mfc="none",
-                    label=f"event-driven, phi = {phi}")
-        ax.plot([r["e"] for r in sel], [r["enskog"] for r in sel], marker, ms=3,
-                color="k", label=f"Enskog, Gaussian closure, phi = {phi}")
+        x = np.array([r["e"] for r in sel])
+        g = np.array([r["grad"] for r in sel])
+        m = np.array([r["ed"][0] for r in sel])
+        left.errorbar(x, (g / m) ** 2, 2 * (g / m) ** 2 * np.array([r["ed"][1] for r in sel])
+                      / m, fmt=marker, mfc="none", label=f"event-driven, phi = {phi}")
+        left.plot(x, (g / np.array([r["enskog"] for r in sel])) ** 2, marker, ms=3,
+                  color="k", label=f"Enskog, Gaussian closure, phi = {phi}")
     sel = [r for r in rows if r["phi"] == rows[0]["phi"]]
-    ax.errorbar([r["e"] for r in sel], [r["dsmc"][0] for r in sel],
-                [r["dsmc"][1] for r in sel], fmt="x", color="C3", label="DSMC (Boltzmann)")
-    ax.set_xlabel("restitution e")
-    ax.set_ylabel(r"$a^*_\chi = a / (\chi\, \nu_0(T))$")
-    ax.legend(fontsize=8)
+    g = np.array([r["grad"] for r in sel])
+    m = np.array([r["dsmc"][0] for r in sel])
+    left.errorbar([r["e"] for r in sel], (g / m) ** 2, 2 * (g / m) ** 2
+                  * np.array([r["dsmc"][1] for r in sel]) / m, fmt="x", color="C3",
+                  label="DSMC (Boltzmann)")
+    left.set_xlabel("restitution e")
+    left.set_ylabel(r"$T / T_{\rm Grad}$ at the same shear rate")
+    left.legend(fontsize=7)
+    # the kinetic pressure tensor of the most dilute runs against the closures
+    phi = min(r["phi"] for r in rows)
+    sel = [r for r in rows if r["phi"] == phi]
+    grad_P = [ts.usf_pressure_tensor(x) for x in es]
+    for (i, j, sign), colour in zip(((0, 0, 1), (1, 1, 1), (2, 2, 1), (0, 1, -1)),
+                                    ("C0", "C1", "C2", "C3"), strict=True):
+        name = f"{'-' if sign < 0 else ''}P_{{{'xyz'[i]}{'xyz'[j]}}}/p"
+        right.plot(es, [sign * c["pressure_tensor"][i, j] for c in closure], "--",
+                   color=colour)
+        right.plot(es, [sign * G[i, j] for G in grad_P], ":", color=colour)
+        right.errorbar([r["e"] for r in sel], [sign * r["Pk"][0][i, j] for r in sel],
+                       [r["Pk"][1][i, j] for r in sel], fmt="o", mfc="none",
+                       color=colour, label=f"${name}$ event-driven")
+    right.set_xlabel("restitution e")
+    right.set_ylabel(f"kinetic $P_{{ij}}/p$, phi = {phi}")
+    right.set_title("dashed: Gaussian closure, dotted: Grad", fontsize=9)
+    right.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     print(f"figure: {path}")
