@@ -40,6 +40,14 @@ of the relative velocity (``gaussian_collision_moments``). ``usf_gaussian_closur
 solves the steady moment equations with them. It reproduces Grad's solution as
 ``e -> 1`` and most of the cooling rate Grad's linear theory misses at strong
 inelasticity (``docs/shear.md``, "Which is right").
+
+Enskog, Gaussian closure
+------------------------
+``enskog_gaussian_moments`` evaluates the same moments at Enskog's contacts, the partner
+at ``r + sigma k`` carrying ``a sigma k_y`` more flow, with the pair correlation ``chi``,
+and the collisional-transfer pressure tensor (what the engine's ``collision_virial``
+accumulates); ``usf_enskog_gaussian(e, phi)`` solves the steady state at a packing
+fraction (``docs/shear.md``, "Enskog: the Gaussian closure with collisional transfer").
 """
 
 import math
