@@ -27,12 +27,14 @@ its Enskog version with collisional transfer at the run's ``phi`` (``Enskog-G``:
 kinetic ``P/p``, the total ``P_xy`` over ``n T`` and ``a*_chi``).
 Errors are the spread of the seeds' means over ``sqrt(seeds)``.
 
-Defaults: 2000 spheres at ``phi = 0.01`` and ``0.0025``, 4 seeds, 200 + 800 collision
-times (about 25 minutes on one core of the shared machine); ``--quick``: 1000 spheres at
-``phi = 0.01``, ``e = 0.9, 0.5``, 3 seeds, 150 + 300 collision times (about 2 minutes).
+Defaults: 2000 spheres at ``phi = 0.01``, 4 seeds, 200 + 800 collision times (21 minutes
+on the shared 2-core machine at load 6-12); the other rows of the table in
+``docs/shear.md`` come from ``--phi 0.0025 --n 1000 --seeds 3 --restitution 0.9 0.7 0.5
+--time 600`` and ``--phi 0.05 0.1 --seeds 3 --equilibrate 100 --time 400``. ``--quick``:
+1000 spheres at ``phi = 0.01``, ``e = 0.9, 0.5``, 3 seeds, 150 + 300 collision times.
 Writes ``usf_event_driven.png``.
 
-Run:  python examples/usf_event_driven.py [--quick] [--phi 0.01 0.0025]
+Run:  python examples/usf_event_driven.py [--quick] [--phi 0.01 0.05]
                                           [--restitution 0.9 0.8 0.7 0.5] [--seeds 4]
 """
 
@@ -165,7 +167,7 @@ def fmt(values, digits=4):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
-    parser.add_argument("--phi", type=float, nargs="+", default=[0.01, 0.0025])
+    parser.add_argument("--phi", type=float, nargs="+", default=[0.01])
     parser.add_argument("--restitution", type=float, nargs="+",
                         default=[0.9, 0.8, 0.7, 0.5])
     parser.add_argument("--n", type=int, default=2000)
