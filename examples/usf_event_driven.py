@@ -233,7 +233,7 @@ def figure(rows, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 5.2))
     es = np.linspace(0.45, 0.98, 40)
     grad = np.array([ts.usf_reduced_shear_rate(x) for x in es])
     closure = [ts.usf_gaussian_closure(x) for x in es]
@@ -258,7 +258,7 @@ def figure(rows, path):
                   label="DSMC (Boltzmann)")
     left.set_xlabel("restitution e")
     left.set_ylabel(r"$T / T_{\rm Grad}$ at the same shear rate")
-    left.legend(fontsize=7)
+    left.legend(fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.14))
     # the kinetic pressure tensor of the most dilute runs against the closures
     phi = min(r["phi"] for r in rows)
     sel = [r for r in rows if r["phi"] == phi]
@@ -275,7 +275,7 @@ def figure(rows, path):
     right.set_xlabel("restitution e")
     right.set_ylabel(f"kinetic $P_{{ij}}/p$, phi = {phi}")
     right.set_title("dashed: Gaussian closure, dotted: Grad", fontsize=9)
-    right.legend(fontsize=7)
+    right.legend(fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.14))
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     print(f"figure: {path}")
