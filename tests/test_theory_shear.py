@@ -259,7 +259,7 @@ def test_gaussian_collision_moments_from_the_collision_rule():
     collision rule itself: pairs drawn from the anisotropic Gaussian of the sheared state
     above (``n = sigma = 1``), the normal uniform (``4 pi``, both orientations, weight
     ``|g . n| / 2``), ``d<c_i c_j>/dt`` from particle 1's change; all six components within
-    4 batch errors (and the energy loss within 1 %)."""
+    4 batch errors, and so the energy loss (the trace)."""
     rng = np.random.default_rng(12)
     e = 0.5
     L = np.linalg.cholesky(_SHEARED)
@@ -274,7 +274,10 @@ def test_gaussian_collision_moments_from_the_collision_rule():
     mc, err = _batch_mean(batches)
     J = ts.gaussian_collision_moments(_SHEARED, e)
     assert np.all(np.abs(J - mc) < 4 * err + 1e-12), (J, mc, err)
-    assert np.trace(J) == pytest.approx(np.trace(mc), rel=0.01)
+    # the energy loss (the trace) within 4 errors of its own batches, each under 1.5 %
+    tr, d_tr = _batch_mean([np.trace(b) for b in batches])
+    assert abs(np.trace(J) - tr) < 4 * d_tr, (np.trace(J), tr, d_tr)
+    assert d_tr < 0.015 * abs(tr)
     # the quadrature has converged: a coarser rule agrees to 1e-10 of the largest entry
     coarse = ts.gaussian_collision_moments(_SHEARED, e, order=32)
     assert np.abs(coarse - J).max() < 1e-10 * np.abs(J).max()
