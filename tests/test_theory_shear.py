@@ -249,6 +249,135 @@ def test_usf_energy_balance_and_viscosity():
     assert ts.usf_reduced_shear_rate(1.0) == 0.0
 
 
+# the pressure tensor over p of the DSMC steady state at e = 0.5 (docs/shear.md): an
+# anisotropy far from Grad's linear regime
+_SHEARED = np.array([[1.6694, -0.5740, 0.0], [-0.5740, 0.6353, 0.0], [0.0, 0.0, 0.6953]])
+
+
+def test_gaussian_collision_moments_from_the_collision_rule():
+    """The quadrature of ``gaussian_collision_moments`` against Monte Carlo over the
+    collision rule itself: pairs drawn from the anisotropic Gaussian of the sheared state
+    above (``n = sigma = 1``), the normal uniform (``4 pi``, both orientations, weight
+    ``|g . n| / 2``), ``d<c_i c_j>/dt`` from particle 1's change; all six components within
+    4 batch errors, and so the energy loss (the trace)."""
+    rng = np.random.default_rng(12)
+    e = 0.5
+    L = np.linalg.cholesky(_SHEARED)
+    batches = []
+    for _ in range(BATCHES):
+        v1, v2, n = _pairs(rng, 150_000)
+        v1, v2 = v1 @ L.T, v2 @ L.T
+        u1, _, _, gn = _collide(v1, v2, n, e)
+        w = 4 * math.pi * np.abs(gn) / 2
+        batches.append(np.einsum("k,ki,kj->ij", w, u1, u1) / len(w)
+                       - np.einsum("k,ki,kj->ij", w, v1, v1) / len(w))
+    mc, err = _batch_mean(batches)
+    J = ts.gaussian_collision_moments(_SHEARED, e)
+    assert np.all(np.abs(J - mc) < 4 * err + 1e-12), (J, mc, err)
+    # the energy loss (the trace) within 4 errors of its own batches, each under 1.5 %
+    tr, d_tr = _batch_mean([np.trace(b) for b in batches])
+    assert abs(np.trace(J) - tr) < 4 * d_tr, (np.trace(J), tr, d_tr)
+    assert d_tr < 0.015 * abs(tr)
+    # the quadrature has converged: a coarser rule agrees to 1e-10 of the largest entry
+    coarse = ts.gaussian_collision_moments(_SHEARED, e, order=32)
+    assert np.abs(coarse - J).max() < 1e-10 * np.abs(J).max()
+
+
+def test_gaussian_closure_reduces_to_grad_near_the_isotropic_state():
+    """At ``C = 1`` the cooling rate is ``(5/12)(1 - e^2) nu_0`` and the traceless part
+    vanishes (to quadrature round-off); the response of ``J`` to a small traceless
+    ``Pi_xy`` is Grad's ``-beta nu_0 Pi_xy`` (the Gaussian and Grad's distribution agree
+    to first order in ``Pi``: central difference, error ``O(eps^2)``)."""
+    nu0 = ts.viscosity_collision_frequency(1.0, number_density=1.0)
+    for e in (0.9, 0.5):
+        J = ts.gaussian_collision_moments(np.eye(3), e)
+        assert -np.trace(J) / 3 / nu0 == pytest.approx(ts.usf_cooling_rate(e), rel=1e-12)
+        assert J - np.trace(J) / 3 * np.eye(3) == pytest.approx(np.zeros((3, 3)), abs=1e-12)
+        eps = 1e-4
+        C = np.eye(3)
+        C[0, 1] = C[1, 0] = eps
+        Jp = ts.gaussian_collision_moments(C, e)
+        C[0, 1] = C[1, 0] = -eps
+        Jm = ts.gaussian_collision_moments(C, e)
+        assert -(Jp - Jm)[0, 1] / (2 * eps) / nu0 == pytest.approx(ts.usf_beta(e),
+                                                                   rel=1e-7)
+
+
+def test_gaussian_closure_steady_state():
+    """The closure's steady state: its own moment equations hold (energy balance
+    ``-a* P_xy/p = (3/2) zeta*``); as ``e -> 1`` it tends to Grad's solution (relative
+    gap in ``a*`` falling like ``1 - e``: 1.3 % at ``e = 0.9``, 0.13 % at 0.99); at ``e = 0.5`` it
+    cools faster than the Maxwellian (``zeta*`` 6.6 % above) and gives ``P_zz > P_yy``
+    (the normal-stress difference Grad's linear theory has not)."""
+    for e in (0.99, 0.9, 0.5):
+        g = ts.usf_gaussian_closure(e)
+        a, P = g["reduced_shear_rate"], g["pressure_tensor"]
+        assert -a * P[0, 1] == pytest.approx(1.5 * g["cooling_rate"], rel=1e-9)
+        assert np.trace(P) == pytest.approx(3.0, rel=1e-14)
+        assert g["viscosity_ratio"] == pytest.approx(-P[0, 1] / a, rel=1e-14)
+    gap = [ts.usf_gaussian_closure(e)["reduced_shear_rate"] / ts.usf_reduced_shear_rate(e)
+           - 1 for e in (0.9, 0.99)]
+    assert 0.08 < gap[1] / gap[0] < 0.12, gap
+    g = ts.usf_gaussian_closure(0.5)
+    assert 1.05 < g["cooling_rate"] / ts.usf_cooling_rate(0.5) < 1.08
+    assert g["pressure_tensor"][2, 2] - g["pressure_tensor"][1, 1] > 0.03
+
+
+def test_enskog_gaussian_moments_from_shifted_contacts():
+    """``enskog_gaussian_moments`` against Monte Carlo over the collision rule at shifted
+    contacts: peculiar velocities from the sheared Gaussian above, ``k`` uniform (``4 pi``,
+    one orientation: the partner sits at ``+sigma k``), the relative velocity ``g = c_1 -
+    c_2 - a sigma k_y e_x`` with a large shift (``a sigma = 0.8`` thermal speeds, far
+    beyond first order), weight ``Theta(g . k)(g . k)``; ``J`` from particle 1's change
+    and ``P^c`` from ``sigma k (x) Delta p``. Within 4 batch errors; at ``a = 0``
+    ``J`` is ``gaussian_collision_moments`` times ``chi``."""
+    rng = np.random.default_rng(13)
+    e, shift, n, chi = 0.7, 0.8, 0.3, 1.4
+    L = np.linalg.cholesky(_SHEARED)
+    J_b, P_b = [], []
+    for _ in range(BATCHES):
+        v1, v2, k = _pairs(rng, 150_000)
+        v1, v2 = v1 @ L.T, v2 @ L.T
+        g = v1 - v2
+        g[:, 0] -= shift * k[:, 1]
+        gk = np.einsum("ij,ij->i", g, k)
+        w = 4 * math.pi * np.where(gk > 0, gk, 0.0)
+        dp1 = -(1 + e) / 2 * gk[:, None] * k
+        u1 = v1 + dp1
+        J_b.append(chi * n * (np.einsum("k,ki,kj->ij", w, u1, u1)
+                              - np.einsum("k,ki,kj->ij", w, v1, v1)) / len(w))
+        # r_12 = -sigma k, impulse dp1; per unit volume: n^2 chi sigma^2 / 2 pairs' rate
+        P_b.append(0.5 * n * n * chi * np.einsum("k,ki,kj->ij", w, -k, dp1) / len(w))
+    J, Pc = ts.enskog_gaussian_moments(_SHEARED, e, shear_rate=shift, number_density=n,
+                                       contact_value=chi)
+    for exact, batches in ((J, J_b), (Pc, P_b)):
+        mc, err = _batch_mean(batches)
+        assert np.all(np.abs(exact - mc) < 4 * err + 1e-12), (exact, mc, err)
+    J0, _ = ts.enskog_gaussian_moments(_SHEARED, e, shear_rate=0.0, number_density=n,
+                                       contact_value=chi)
+    assert np.abs(J0 - chi * n * ts.gaussian_collision_moments(_SHEARED, e)).max() < 1e-12
+
+
+def test_enskog_gaussian_closure_limits():
+    """At equilibrium the collisional transfer is Enskog's pressure ``4 phi chi n T``; the
+    sheared steady state tends to the dilute closure as ``phi -> 0`` (the gap in
+    ``a*/chi`` linear in ``phi``: 0.36 % at 0.0025, about four times that at 0.01) and
+    its total stress contains the collisional part (``|P_xy|`` grows with ``phi``)."""
+    phi = 0.1
+    n = ts.number_density(phi)
+    chi = contact_value(phi)
+    _, Pc = ts.enskog_gaussian_moments(np.eye(3), 1.0, shear_rate=0.0, number_density=n,
+                                       contact_value=chi)
+    assert Pc == pytest.approx(4 * phi * chi * n * np.eye(3), rel=1e-12, abs=1e-14)
+    dilute = ts.usf_gaussian_closure(0.9)["reduced_shear_rate"]
+    gaps = [ts.usf_enskog_gaussian(0.9, p)["reduced_shear_rate_chi"] / dilute - 1
+            for p in (0.0025, 0.01)]
+    assert -0.005 < gaps[0] < 0 and 3.6 < gaps[1] / gaps[0] < 4.2, gaps
+    r = ts.usf_enskog_gaussian(0.9, 0.05)
+    assert r["pressure_tensor"][0, 1] < r["kinetic_pressure_tensor"][0, 1] < 0
+    assert ts.usf_enskog_gaussian(0.9, 0.0)["reduced_shear_rate"] == dilute
+
+
 @pytest.mark.parametrize("call, field", [
     (lambda: ts.chapman_enskog_viscosity(-1.0), "T"),
     (lambda: ts.chapman_enskog_viscosity(1.0, diameter=0.0), "diameter"),
@@ -258,6 +387,11 @@ def test_usf_energy_balance_and_viscosity():
     (lambda: ts.usf_temperature(1.0, restitution=0.5), "packing_fraction"),
     (lambda: ts.usf_temperature(1.0, restitution=1.0, number_density=1.0), "restitution"),
     (lambda: ts.usf_temperature(-1.0, restitution=0.5, number_density=1.0), "shear_rate"),
+    (lambda: ts.gaussian_collision_moments(-np.eye(3), 0.5), "second_moment"),
+    (lambda: ts.usf_gaussian_closure(1.0), "restitution"),
+    (lambda: ts.enskog_gaussian_moments(np.eye(3), 0.5, shear_rate=1.0,
+                                        number_density=-1.0), "number_density"),
+    (lambda: ts.usf_enskog_gaussian(0.5, 0.8), "packing_fraction"),
 ])
 def test_bad_input_names_the_field(call, field):
     with pytest.raises(ValueError, match=field):
