@@ -19,6 +19,13 @@ Array functions (plain NumPy):
 
 MDAnalysis analyses (``AnalysisBase``, as ``ase_needles.analysis``): ``NematicOrder``
 and ``StressTensor`` (with the viscosity).
+
+A thermostat for sheared runs: ``ShearThermostat(dyn, temperature)``, an observer for
+``dyn.attach(..., interval=...)`` that rescales the velocities in the frame of the flow
+(``docs/shear.md``, "Holding the temperature of a sheared gas"). It lives here, not in
+``ase_needles.driving``, because it is plain NumPy on the flow convention of
+``flow_velocity``, and ``driving`` is compiled source that may import nothing of the
+package (``_cache.COMPILED``).
 """
 
 import math
@@ -26,6 +33,7 @@ import math
 import numpy as np
 
 from ._scene_analysis import _SceneAnalysis
+from .errors import real
 
 #: default number of blocks of frames for the error bars
 BLOCKS = 5
@@ -451,7 +459,136 @@ class StressTensor(_SceneAnalysis):
             r.viscosity = r.viscosity_error = math.nan
 
 
+# ---------------------------------------------------------------------------------------
+# a thermostat for sheared runs
+
+
+class ShearThermostat:
+    """Velocity rescaling in the frame of the shear flow, attached to a sheared run.
+
+    Hard bodies have no energy scale: a sheared gas heats by viscous work at a rate
+    ``-a P_xy V`` without bound if elastic, or settles where that heating balances the
+    collisional loss if inelastic, which fixes the reduced shear rate ``a / nu`` by the
+    restitution alone. To vary the reduced shear rate at a fixed temperature the heat
+    must be taken out. Each call rescales
+
+    - the peculiar velocities ``c_i = v_i - u(r_i)``, ``u_x = a (y - L_y/2)`` (the flow of
+      ``add_shear_profile`` and ``kinetic_stress``; ``y`` in the primary box ``[0, L_y)``,
+      where the engine keeps the positions), after removing their mass-weighted mean,
+      to ``m <c^2>/3 = temperature``: ``v_i -> u(r_i) + lambda (c_i - <c>)``;
+    - for scenes that rotate, the angular velocities relative to the rotation of the flow,
+      ``Omega = -(a/2) e_z`` (half its vorticity), to ``rot_temperature``:
+      ``w_i -> Omega_i + lambda_r (w_i - Omega_i)``, with ``Omega_i = Omega`` for
+      spheres and, for needles, ``Omega`` projected perpendicular to the needle's axis
+      (a thin needle has no spin about its axis: ``w_i`` stays perpendicular to it);
+      ``I <|w - Omega_i|^2> / d = rot_temperature`` with ``d`` the rotational degrees of
+      freedom (2 for needles, 3 for spheres).
+
+    The flow profile and the mean rotation of the flow are not touched, nor are positions,
+    axes or the box offset. The dynamics notices the changed ``atoms`` after the call and
+    rebuilds its engine from them (``EventDrivenDynamics.resync``: one prediction per
+    particle), continuing the time, the box offset and ``collision_virial``. Without a
+    ``shear_rate`` (a periodic run) the flow is zero and this is plain isokinetic
+    rescaling.
+
+    The energy taken out is kept in ``heat``: the change of the peculiar translational
+    energy ``sum m c^2/2`` plus that of the rotational energy ``sum I w^2/2`` at each
+    call, summed. For an elastic gas in a steady state it balances the viscous heating,
+    ``heat / t -> -a V (P^k_xy + P^c_yx)`` (``docs/lees_edwards.md``, "Thermal
+    energy"), a check of the stress independent of the pressure tensor's estimate.
+
+    Parameters
+    ----------
+    dyn : EventDrivenDynamics
+        The run (its ``atoms`` and ``shear_rate`` are read at every call).
+    temperature : float
+        Translational temperature ``m <c^2>/3`` to hold, positive.
+    rot_temperature : float, optional
+        Rotational temperature to hold (scenes that rotate); default ``temperature``.
+        Ignored for smooth spheres, which carry no spin.
+
+    Attributes
+    ----------
+    heat : float
+        Energy removed so far (negative if the thermostat heated the gas).
+    calls : int
+        Rescalings so far.
+    last_factors : tuple of float
+        ``(lambda, lambda_r)`` of the last call (``lambda_r`` is ``nan`` without spin).
+
+    Examples
+    --------
+    >>> dyn = EventDrivenDynamics(atoms, 0.1, restitution=1.0, shear_rate=0.2)
+    >>> thermostat = ShearThermostat(dyn, temperature=1.0)
+    >>> dyn.attach(thermostat, interval=5)      # every 5 samples: every 0.5 time units
+    >>> dyn.run(1000)
+
+    The interval should be a fraction of the mean free time: between calls the gas heats
+    by about ``(2/3) (a/nu)^2 T`` per collision time for spheres, so at ``a/nu = 0.3``
+    a call every quarter of a mean free time keeps ``T`` within about 2 %.
+    """
+
+    def __init__(self, dyn, temperature, rot_temperature=None):
+        for name in ("atoms", "shear_rate", "model"):
+            if not hasattr(dyn, name):
+                raise ValueError(f"dyn must be an EventDrivenDynamics (it has no {name!r})")
+        self.temperature = _positive_temperature("temperature", temperature)
+        self.rot_temperature = (self.temperature if rot_temperature is None else
+                                _positive_temperature("rot_temperature", rot_temperature))
+        self.dyn = dyn
+        self.heat = 0.0
+        self.calls = 0
+        self.last_factors = (math.nan, math.nan)
+
+    def __call__(self):
+        atoms = self.dyn.atoms
+        a = float(self.dyn.shear_rate or 0.0)
+        cell = np.asarray(atoms.cell)
+        m = atoms.get_masses()
+        v = atoms.get_velocities()
+        u = flow_velocity(atoms.positions, cell, a)
+        c = v - u
+        e_before = 0.5 * float(np.sum(m[:, None] * c * c))
+        c -= (m[:, None] * c).sum(axis=0) / m.sum()
+        t_now = float(np.sum(m[:, None] * c * c)) / (3.0 * len(m))
+        if not t_now > 0:
+            raise ValueError("ShearThermostat: the peculiar velocities are all zero; "
+                             "there is no temperature to rescale")
+        scale = math.sqrt(self.temperature / t_now)
+        c *= scale
+        e_after = 0.5 * float(np.sum(m[:, None] * c * c))
+        atoms.set_velocities(u + c)
+        scale_rot = math.nan
+        dof = self.dyn.model.rotational_dof
+        if dof > 0 and "angular_velocity" in atoms.arrays:
+            w = np.array(atoms.arrays["angular_velocity"], dtype=np.float64)
+            inertia = np.asarray(atoms.arrays["inertia"], dtype=np.float64)
+            omega = np.zeros_like(w)
+            omega[:, 2] = -0.5 * a
+            if "axis" in atoms.arrays:
+                axis = np.asarray(atoms.arrays["axis"], dtype=np.float64)
+                omega -= np.sum(omega * axis, axis=1)[:, None] * axis
+            d = w - omega
+            t_rot = float(np.sum(inertia[:, None] * d * d)) / (dof * len(m))
+            if t_rot > 0:
+                scale_rot = math.sqrt(self.rot_temperature / t_rot)
+                w_new = omega + scale_rot * d
+                e_before += 0.5 * float(np.sum(inertia[:, None] * w * w))
+                e_after += 0.5 * float(np.sum(inertia[:, None] * w_new * w_new))
+                atoms.set_array("angular_velocity", w_new)
+        self.heat += e_before - e_after
+        self.calls += 1
+        self.last_factors = (scale, scale_rot)
+
+
+def _positive_temperature(name, value):
+    value = real(name, value, "a positive finite number")
+    if not (value > 0 and math.isfinite(value)):
+        raise ValueError(f"{name} must be positive and finite, got {value!r}")
+    return value
+
+
 __all__ = ["BLOCKS", "COLLISION_VIRIAL", "nematic_tensor", "nematic_order",
            "alignment_angle", "order_statistics", "isotropic_order_mean", "flow_velocity",
            "kinetic_stress", "collisional_stress", "shear_viscosity", "block_average",
-           "NematicOrder", "StressTensor"]
+           "NematicOrder", "StressTensor", "ShearThermostat"]
