@@ -229,3 +229,136 @@ def test_stress_tensor_analysis_with_shear_and_a_virial():
 def test_bad_input_names_the_field(call, field):
     with pytest.raises(ValueError, match=field):
         call()
+
+
+# ---------------------------------------------------------------------------------------
+# ShearThermostat
+
+
+def _peculiar(atoms, a):
+    u = rh.flow_velocity(atoms.positions, atoms.cell, a)
+    return atoms.get_velocities() - u
+
+
+def test_shear_thermostat_rescales_only_the_peculiar_motion():
+    # one call on sheared, spinning needles far from T = 2: the peculiar velocities (about
+    # the flow) become lambda (c - <c>) exactly, the spins Omega_perp + lambda_r (w -
+    # Omega_perp) about the flow's rotation Omega = -(a/2) e_z off each axis; the
+    # temperatures are then the targets, the spins stay perpendicular to the axes, and
+    # positions and axes are untouched (all to round-off: 1e-12 relative)
+    from ase_needles import EventDrivenDynamics, add_shear_profile
+
+    atoms = needle_gas(100, 2.0, seed=5, temperature=0.7, rot_temperature=1.3)
+    a = 0.8
+    add_shear_profile(atoms, a)
+    atoms.set_velocities(atoms.get_velocities() + [0.05, -0.02, 0.01])  # a drift
+    dyn = EventDrivenDynamics(atoms, 0.1, restitution=1.0, shear_rate=a, progress=False)
+    c = _peculiar(atoms, a)
+    w = atoms.arrays["angular_velocity"].copy()
+    axis = atoms.arrays["axis"].copy()
+    pos = atoms.positions.copy()
+    m, inertia = atoms.get_masses(), atoms.arrays["inertia"]
+    e_before = 0.5 * np.sum(m[:, None] * c * c) + 0.5 * np.sum(inertia[:, None] * w * w)
+    thermostat = rh.ShearThermostat(dyn, 2.0, rot_temperature=1.5)
+    thermostat()
+    lam, lam_rot = thermostat.last_factors
+    c_new = _peculiar(atoms, a)
+    assert np.allclose(c_new, lam * (c - c.mean(axis=0)), rtol=0, atol=1e-12)
+    assert np.sum(c_new * c_new) / (3 * len(atoms)) == pytest.approx(2.0, rel=1e-12)
+    omega = np.zeros_like(w)
+    omega[:, 2] = -0.5 * a
+    omega -= np.sum(omega * axis, axis=1)[:, None] * axis
+    w_new = atoms.arrays["angular_velocity"]
+    assert np.allclose(w_new, omega + lam_rot * (w - omega), rtol=0, atol=1e-12)
+    d = w_new - omega
+    assert np.sum(inertia[:, None] * d * d) / (2 * len(atoms)) == pytest.approx(1.5,
+                                                                               rel=1e-12)
+    assert np.max(np.abs(np.sum(w_new * axis, axis=1))) < 1e-12
+    assert np.array_equal(atoms.positions, pos) and np.array_equal(atoms.arrays["axis"], axis)
+    e_after = (0.5 * np.sum(m[:, None] * c_new * c_new)
+               + 0.5 * np.sum(inertia[:, None] * w_new * w_new))
+    assert thermostat.heat == pytest.approx(e_before - e_after, rel=1e-12)
+
+
+def test_shear_thermostat_holds_temperature_and_keeps_the_energy_balance():
+    # elastic spheres sheared at a = 1 (they heat by about 4 % per time unit at phi = 0.1)
+    # with the thermostat attached every 0.05. Across the engine rebuilds it causes the
+    # box offset goes on as a L_y t (1e-9) and the energy balance of docs/lees_edwards.md
+    # holds with the heat taken out: E_pec(t) - E_pec(0) + heat = -a (int K_xy dt +
+    # W_yx), to the trapezoid rule's error (below |jump of K_xy| dt/2 per collision,
+    # bounded by 2 T dt/2 as in test_lees_edwards). T is 1 after every call; before it,
+    # T has risen by the heating of one interval on average (100 spheres fluctuate about
+    # it, either way); without the thermostat the run heats.
+    from ase_needles import EventDrivenDynamics, add_shear_profile
+
+    def run(thermostatted):
+        atoms = sphere_gas(100, 0.1, seed=11)
+        a = 1.0
+        add_shear_profile(atoms, a)
+        dt = 0.002
+        dyn = EventDrivenDynamics(atoms, dt, restitution=1.0, shear_rate=a,
+                                  progress=False)
+        state = {"integral": 0.0, "t": 0.0, "T_before": []}
+
+        def kxy():
+            c = _peculiar(atoms, a)
+            return float(np.sum(c[:, 0] * c[:, 1])), float(np.sum(c * c)) / (3 * len(c))
+
+        state["k"] = kxy()[0]
+        e0 = 0.5 * np.sum(_peculiar(atoms, a) ** 2)
+
+        def before():
+            k, T = kxy()
+            t = dyn.get_time()
+            state["integral"] += 0.5 * (t - state["t"]) * (state["k"] + k)
+            state["k"], state["t"] = k, t
+            if dyn.nsteps % 25 == 0 and dyn.nsteps > 0:
+                state["T_before"].append(T)
+
+        def after():
+            state["k"], T = kxy()
+            assert T == pytest.approx(1.0, rel=1e-12)
+
+        dyn.attach(before, interval=1)
+        thermostat = rh.ShearThermostat(dyn, 1.0)
+        if thermostatted:
+            dyn.attach(thermostat, interval=25)
+            dyn.attach(after, interval=25)
+        dyn.run(1250)
+        e1 = 0.5 * np.sum(_peculiar(atoms, a) ** 2)
+        ly = atoms.cell[1, 1]
+        assert dyn.box_offset == pytest.approx(a * ly * dyn.get_time(), rel=1e-9)
+        viscous = -a * (state["integral"] + dyn.collision_virial[1, 0])
+        bound = dyn.collisions * 2.0 * 1.1 * dt / 2.0
+        gain = e1 - e0 + thermostat.heat
+        assert abs(gain - viscous) < bound, (gain, viscous, bound)
+        assert bound < 0.1 * viscous
+        return e1, thermostat, state["T_before"]
+
+    e1, thermostat, before = run(True)
+    assert thermostat.calls == 51 and thermostat.heat > 0
+    # heating over one interval: dT/dt = (2/3) a^2 eta / n, eta below 0.4 here (Enskog's
+    # 0.22 at phi = 0.1 with room for the fluctuations of 100 spheres)
+    rise = 2.0 / 3.0 * 0.4 / (100 / sphere_gas(100, 0.1, seed=11).get_volume()) * 0.05
+    before = np.array(before)
+    assert 1.0 < before.mean() < 1.0 + rise and before.max() < 1.0 + 2 * rise, (
+        before.mean(), before.min(), before.max(), rise)
+    e_free, _, _ = run(False)
+    assert 2.0 * e_free / 300 > 1.0 + 10 * rise
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"temperature": -1.0}, "temperature must be positive"),
+    ({"temperature": math.nan}, "temperature must be positive"),
+    ({"temperature": "hot"}, "temperature must be a positive finite number"),
+    ({"temperature": 1.0, "rot_temperature": 0.0}, "rot_temperature must be positive"),
+])
+def test_shear_thermostat_bad_input_names_the_field(kwargs, field):
+    from ase_needles import EventDrivenDynamics
+
+    dyn = EventDrivenDynamics(sphere_gas(20, 0.05, seed=1), 0.1, restitution=1.0,
+                              shear_rate=0.1, progress=False)
+    with pytest.raises(ValueError, match=field):
+        rh.ShearThermostat(dyn, **kwargs)
+    with pytest.raises(ValueError, match="dyn must be an EventDrivenDynamics"):
+        rh.ShearThermostat(object(), 1.0)
