@@ -2,8 +2,9 @@
 
 Elastic spheres in uniform shear flow at a small reduced shear rate ``a* = a / nu_0``
 (``nu_0 = (16/5) n sigma^2 sqrt(pi T/m)``), kept at ``T = 1`` by rescaling the peculiar
-velocities (about ``u_x = a (y - L_y/2)``) at every thermostat interval; after each
-rescaling the engine predicts afresh (``engine.loop.initialise``). The pressure tensor
+velocities (about ``u_x = a (y - L_y/2)``) at every thermostat interval
+(``rheology.ShearThermostat`` attached to ``EventDrivenDynamics``; after each rescaling
+the dynamics rebuilds its engine, which predicts afresh). The pressure tensor
 is measured as ``P = (int sum m c c dt + Delta W) / (V t)`` over blocks (the kinetic
 part by the trapezoid rule on samples, the collisional part from the engine's exact
 ``collision_virial`` W), and ``eta = -(P_xy + P_yx) / (2 a)``, with the standard error
@@ -25,11 +26,8 @@ import time
 import numpy as np
 from tqdm.auto import tqdm
 
-from ase_needles import engine as eng
-from ase_needles import laws, sphere_gas
-from ase_needles.engine.boundaries import lees_edwards
-from ase_needles.engine.loop import initialise
-from ase_needles.models.spheres import MODEL
+from ase_needles import EventDrivenDynamics, add_shear_profile, sphere_gas
+from ase_needles.rheology import ShearThermostat, kinetic_stress, shear_viscosity
 
 
 def theory_module(path):
@@ -46,65 +44,45 @@ def theory_module(path):
 def run(n, phi, seed, reduced_rate, duration, equilibrate, sample=0.05, thermostat=0.5,
         blocks=10):
     atoms = sphere_gas(n, phi, seed=seed)
-    box = np.diag(np.asarray(atoms.cell))
-    volume = float(np.prod(box))
+    volume = atoms.get_volume()
     density = n / volume
     nu0 = 16.0 / 5.0 * density * math.sqrt(math.pi)
     a = reduced_rate * nu0
-    v = atoms.get_velocities()
-    v[:, 0] += a * (atoms.positions[:, 1] - 0.5 * box[1])
-    boundary = lees_edwards(a, 0.0, box[0])
-    e = eng.EventEngine(MODEL, atoms.positions, v, np.ones(n),
-                        {"diameter": np.ones(n)}, box, law=laws.make_law(1.0, -1.0),
-                        collision_time=0.0, graze=1e-6, boundary=boundary)
-    p = e.particles
-
-    def peculiar():
-        c = p.vel.copy()
-        c[:, 0] -= a * (p.pos[:, 1] - 0.5 * box[1])
-        return c
-
-    def rescale():
-        c = peculiar()
-        c -= c.mean(axis=0)
-        c *= math.sqrt(3.0 * n / np.sum(c * c))
-        c[:, 0] += a * (p.pos[:, 1] - 0.5 * box[1])
-        p.vel[:] = c
-        e.settings["energy"] = 0.5 * float(np.sum(c * c))
-        initialise(p, e.book, boundary)
-
+    add_shear_profile(atoms, a)
+    dyn = EventDrivenDynamics(atoms, sample, restitution=1.0, shear_rate=a,
+                              collision_time=0.0, progress=False)
     per_thermostat = int(round(thermostat / sample))
-    total = int(round((equilibrate + duration) / sample))
-    start = int(round(equilibrate / sample))
-    block_len = (total - start) // blocks
-    kin = np.zeros((3, 3))
-    c = peculiar()
-    k_prev = c.T @ c
-    w_start = None
+    state = {}
+
+    def kinetic():
+        # sum m c c of the peculiar velocities about u_x = a (y - L_y/2)
+        return kinetic_stress(atoms.get_masses(), atoms.get_velocities(), 1.0,
+                              positions=atoms.positions, lattice=atoms.cell, shear_rate=a)
+
+    def before():
+        # the trapezoid rule from the state after the last rescaling
+        k, t = kinetic(), dyn.get_time()
+        state["integral"] += 0.5 * (t - state["t"]) * (state["k"] + k)
+        state["k"], state["t"] = k, t
+
+    def after():
+        state["k"], state["t"] = kinetic(), dyn.get_time()
+
+    after()
+    state["integral"] = np.zeros((3, 3))
+    dyn.attach(before, interval=1)
+    dyn.attach(ShearThermostat(dyn, 1.0), interval=per_thermostat)
+    dyn.attach(after, interval=per_thermostat)
+    dyn.run(int(round(equilibrate / sample)))
+    block_len = int(round(duration / sample)) // blocks
     results = []
-    t = 0.0
-    for k in range(1, total + 1):
-        t = k * sample
-        e.advance(time=t)
-        c = peculiar()
-        k_now = c.T @ c
-        if k > start:
-            kin += 0.5 * sample * (k_prev + k_now)
-        if k == start:
-            w_start = boundary.virial.copy()
-            kin[:] = 0.0
-        if k > start and (k - start) % block_len == 0 and len(results) < blocks:
-            w = boundary.virial.copy()
-            P = (kin + (w - w_start)) / (volume * block_len * sample)
-            results.append(-(P[0, 1] + P[1, 0]) / (2.0 * a))
-            kin[:] = 0.0
-            w_start = w
-        if k % per_thermostat == 0:
-            rescale()
-            c = peculiar()
-            k_now = c.T @ c
-        k_prev = k_now
-    return np.array(results), a, e.collisions
+    for _ in range(blocks):
+        state["integral"] = np.zeros((3, 3))
+        w0, t0 = dyn.collision_virial, dyn.get_time()
+        dyn.run(block_len)
+        P = (state["integral"] + dyn.collision_virial - w0) / (volume * (dyn.get_time() - t0))
+        results.append(shear_viscosity(P, a))
+    return np.array(results), a, dyn.collisions
 
 
 def main(argv=None):

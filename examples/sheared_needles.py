@@ -376,6 +376,8 @@ def figure(args, rows):
     ax_r.axhline(1.0, color="0.7", lw=0.6)
     ax_r.set(xlabel="n L^3", ylabel="eta_needles / eta_spheres", xscale="log",
              title="needles over spheres at the same collision frequency")
+    ax_r.set_xticks(args.densities, [f"{d:g}" for d in args.densities])
+    ax_r.minorticks_off()
     for ax in axes.ravel():
         ax.legend(fontsize=7)
     fig.suptitle(f"elastic sheared needles, T held at 1 ({args.n} needles, "
