@@ -523,9 +523,12 @@ class ShearThermostat:
     >>> dyn.attach(thermostat, interval=5)      # every 5 samples: every 0.5 time units
     >>> dyn.run(1000)
 
-    The interval should be a fraction of the mean free time: between calls the gas heats
-    by about ``(2/3) (a/nu)^2 T`` per collision time for spheres, so at ``a/nu = 0.3``
-    a call every quarter of a mean free time keeps ``T`` within about 2 %.
+    Between calls the gas heats by ``a^2 eta / n`` per particle and unit time, shared
+    among its degrees of freedom: per mean free time ``1 / omega`` the temperature rises
+    by ``(2/3) eta* (a / omega)^2 T`` for spheres and ``(2/5) eta* (a / omega)^2 T`` for
+    needles, with ``eta* = eta omega / (n T)`` between 1.1 and 2.6 in
+    ``examples/sheared_needles.py``; at ``a / omega = 0.3`` a call every quarter of a mean
+    free time keeps a dilute gas within about 2 %.
     """
 
     def __init__(self, dyn, temperature, rot_temperature=None):

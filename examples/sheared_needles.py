@@ -15,7 +15,8 @@ temperature, not ``a*``, so ``S`` does not depend on ``a``. To put ``S`` against
 rate the heat must be taken out instead: the runs are elastic and
 ``rheology.ShearThermostat`` rescales the peculiar velocities (about the flow) and the
 angular velocities (about the flow's rotation ``-a/2 e_z``) to ``T_tr = T_rot = 1`` every
-``~0.025 / a*^2`` mean free times (so that the gas heats by about 2 % between calls),
+``0.025 / a*^2`` mean free times (at most 2; the gas heats by 1 to 4 % between calls,
+``(2/5) eta* a*^2`` per mean free time for needles, ``(2/3) eta* a*^2`` for spheres),
 ``a*`` then being set by ``a`` alone. The table gives the measured mean temperature and
 the ``a*`` at it; the viscosity is reported as ``eta* = eta omega(T) / (n T)`` at the
 measured ``T``, which hard-particle scaling makes independent of ``T``.
