@@ -476,16 +476,17 @@ class ShearThermostat:
       ``add_shear_profile`` and ``kinetic_stress``; ``y`` in the primary box ``[0, L_y)``,
       where the engine keeps the positions), after removing their mass-weighted mean,
       to ``m <c^2>/3 = temperature``: ``v_i -> u(r_i) + lambda (c_i - <c>)``;
-    - for scenes that rotate, the angular velocities relative to the rotation of the flow,
-      ``Omega = -(a/2) e_z`` (half its vorticity), to ``rot_temperature``:
-      ``w_i -> Omega_i + lambda_r (w_i - Omega_i)``, with ``Omega_i = Omega`` for
-      spheres and, for needles, ``Omega`` projected perpendicular to the needle's axis
-      (a thin needle has no spin about its axis: ``w_i`` stays perpendicular to it);
-      ``I <|w - Omega_i|^2> / d = rot_temperature`` with ``d`` the rotational degrees of
-      freedom (2 for needles, 3 for spheres).
+    - for scenes that rotate, the angular velocities about a reference that keeps their
+      total, to ``rot_temperature``: ``w_i -> W_i + lambda_r (w_i - W_i)``, with
+      ``W_i = W`` for spheres and, for needles, ``W`` projected perpendicular to the
+      needle's axis (a thin needle has no spin about its axis: ``w_i`` stays
+      perpendicular to it), ``W`` solving ``sum I_i W_i = sum I_i w_i``; then
+      ``I <|w - W_i|^2> / d = rot_temperature`` with ``d`` the rotational degrees of
+      freedom (2 for needles, 3 for spheres). The thermostat exerts no torque: the total
+      spin ``sum I w`` is kept to round-off, and the mean spin is left to the collisions.
 
-    The flow profile and the mean rotation of the flow are not touched, nor are positions,
-    axes or the box offset. The dynamics notices the changed ``atoms`` after the call and
+    The flow profile is not touched, nor are positions, axes, the total spin or the box
+    offset. The dynamics notices the changed ``atoms`` after the call and
     rebuilds its engine from them (``EventDrivenDynamics.resync``: one prediction per
     particle), continuing the time, the box offset and ``collision_virial``. Without a
     ``shear_rate`` (a periodic run) the flow is zero and this is plain isokinetic
@@ -566,11 +567,18 @@ class ShearThermostat:
         if dof > 0 and "angular_velocity" in atoms.arrays:
             w = np.array(atoms.arrays["angular_velocity"], dtype=np.float64)
             inertia = np.asarray(atoms.arrays["inertia"], dtype=np.float64)
-            omega = np.zeros_like(w)
-            omega[:, 2] = -0.5 * a
             if "axis" in atoms.arrays:
                 axis = np.asarray(atoms.arrays["axis"], dtype=np.float64)
-                omega -= np.sum(omega * axis, axis=1)[:, None] * axis
+                # sum I_i (1 - u_i u_i) W = sum I_i w_i; the matrix is singular only for
+                # axes all along one line, and then the least-squares W is the one
+                # perpendicular to it (the spins' total has no part along it)
+                weight = inertia.sum() * np.eye(3) - (axis * inertia[:, None]).T @ axis
+                total = (inertia[:, None] * w).sum(axis=0)
+                W = np.linalg.lstsq(weight, total, rcond=None)[0]
+                omega = W - np.sum(axis * W, axis=1)[:, None] * axis
+            else:
+                omega = np.broadcast_to((inertia[:, None] * w).sum(axis=0) / inertia.sum(),
+                                        w.shape)
             d = w - omega
             t_rot = float(np.sum(inertia[:, None] * d * d)) / (dof * len(m))
             if t_rot > 0:

@@ -14,7 +14,7 @@ loss, and that fixes ``a*`` by the restitution alone (for spheres
 temperature, not ``a*``, so ``S`` does not depend on ``a``. To put ``S`` against the shear
 rate the heat must be taken out instead: the runs are elastic and
 ``rheology.ShearThermostat`` rescales the peculiar velocities (about the flow) and the
-angular velocities (about the flow's rotation ``-a/2 e_z``) to ``T_tr = T_rot = 1`` every
+angular velocities (keeping their total: no torque) to ``T_tr = T_rot = 1`` every
 ``0.025 / a*^2`` mean free times (at most 2; the gas heats by 1 to 4 % between calls,
 ``(2/5) eta* a*^2`` per mean free time for needles, ``(2/3) eta* a*^2`` for spheres),
 ``a*`` then being set by ``a`` alone. The table gives the measured mean temperature and
@@ -38,8 +38,9 @@ measured ``T``, which hard-particle scaling makes independent of ``T``.
   the thermostat's heat, ``heat / t = -a V (P^k_xy + P^c_yx)`` (the energy balance of
   ``docs/lees_edwards.md``), an independent check of the stress.
 - The angle of the kinetic pressure tensor's major axis in the flow-gradient plane, the
-  needles' mean spin ``<w_z>`` over the flow's rotation ``-a/2``, and the collision
-  frequency measured over the theory's.
+  needles' mean spin ``<w_z>`` over the flow's rotation ``-a/2`` (half its vorticity;
+  the thermostat leaves the mean spin to the collisions), and the collision frequency
+  measured over the theory's.
 
 **Spheres at the same collision frequency.** For each density, elastic smooth spheres
 at the same number density ``n``, mass and temperature, with the diameter ``sigma``

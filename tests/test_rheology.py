@@ -242,10 +242,13 @@ def _peculiar(atoms, a):
 
 def test_shear_thermostat_rescales_only_the_peculiar_motion():
     # one call on sheared, spinning needles far from T = 2: the peculiar velocities (about
-    # the flow) become lambda (c - <c>) exactly, the spins Omega_perp + lambda_r (w -
-    # Omega_perp) about the flow's rotation Omega = -(a/2) e_z off each axis; the
-    # temperatures are then the targets, the spins stay perpendicular to the axes, and
-    # positions and axes are untouched (all to round-off: 1e-12 relative)
+    # the flow) become lambda (c - <c>) exactly; the spins W_i + lambda_r (w - W_i), W_i
+    # a vector W projected off each axis, W solving sum I W_i = sum I w (computed here by
+    # least squares on I P_i W = I w_i, whose normal equations are that condition for
+    # equal inertia, P_i being symmetric and idempotent and w_i = P_i w_i), so that the
+    # total spin is kept; the temperatures are then the targets, the spins stay
+    # perpendicular to the axes, and positions and axes are untouched (all to
+    # round-off: 1e-12)
     from ase_needles import EventDrivenDynamics, add_shear_profile
 
     atoms = needle_gas(100, 2.0, seed=5, temperature=0.7, rot_temperature=1.3)
@@ -265,15 +268,22 @@ def test_shear_thermostat_rescales_only_the_peculiar_motion():
     c_new = _peculiar(atoms, a)
     assert np.allclose(c_new, lam * (c - c.mean(axis=0)), rtol=0, atol=1e-12)
     assert np.sum(c_new * c_new) / (3 * len(atoms)) == pytest.approx(2.0, rel=1e-12)
-    omega = np.zeros_like(w)
-    omega[:, 2] = -0.5 * a
-    omega -= np.sum(omega * axis, axis=1)[:, None] * axis
+    inertia_ = inertia[:, None, None]
+    projector = np.eye(3)[None] - axis[:, :, None] * axis[:, None, :]
+    W = np.linalg.lstsq((inertia_ * projector).reshape(-1, 3),
+                        (inertia[:, None] * w).ravel(), rcond=None)[0]
+    # the fit's W gives the spins' total exactly
+    omega = np.einsum("nij,j->ni", projector, W)
+    assert np.allclose((inertia[:, None] * omega).sum(0), (inertia[:, None] * w).sum(0),
+                       rtol=0, atol=1e-12)
     w_new = atoms.arrays["angular_velocity"]
     assert np.allclose(w_new, omega + lam_rot * (w - omega), rtol=0, atol=1e-12)
     d = w_new - omega
     assert np.sum(inertia[:, None] * d * d) / (2 * len(atoms)) == pytest.approx(1.5,
                                                                                rel=1e-12)
     assert np.max(np.abs(np.sum(w_new * axis, axis=1))) < 1e-12
+    assert np.allclose((inertia[:, None] * w_new).sum(0), (inertia[:, None] * w).sum(0),
+                       rtol=0, atol=1e-12)
     assert np.array_equal(atoms.positions, pos) and np.array_equal(atoms.arrays["axis"], axis)
     e_after = (0.5 * np.sum(m[:, None] * c_new * c_new)
                + 0.5 * np.sum(inertia[:, None] * w_new * w_new))
