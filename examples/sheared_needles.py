@@ -380,8 +380,9 @@ def figure(args, rows):
              title="needles over spheres at the same collision frequency")
     ax_r.set_xticks(args.densities, [f"{d:g}" for d in args.densities])
     ax_r.minorticks_off()
-    for ax in axes.ravel():
+    for ax in (ax_s, ax_a, ax_r):
         ax.legend(fontsize=7)
+    ax_e.legend(fontsize=7, loc="upper right")  # the Enskog stars are at a* = 0
     fig.suptitle(f"elastic sheared needles, T held at 1 ({args.n} needles, "
                  f"{args.seeds} seeds)")
     fig.tight_layout()
