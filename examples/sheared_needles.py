@@ -59,7 +59,9 @@ which only the simulation gives. No theory of the needles' viscosity is implemen
 Chapman-Enskog solution for needles): their ``eta*`` is measured only.
 
 ``--quick`` (500 needles, 2000 spheres, ``n L^3 = 0.5, 2, 6``, ``a* = 0.15, 0.3``, two
-seeds of 60 mean free times): under two minutes. Writes ``<out>.png``.
+seeds of 5 blocks of 12 mean free times): about a minute of CPU (58 s measured; 4 min 47 s
+of wall time on the shared machine at load 11-13). The full run (defaults): 9.7 min of
+CPU. Writes ``<out>.png``; results of both in ``docs/shear.md``, "Sheared needles".
 
 Run:  python examples/sheared_needles.py [--quick] [--n 1000] [--spheres 2000]
           [--densities 0.5 2 8] [--rates 0.1 0.2 0.3 0.45] [--seeds 2]
@@ -223,8 +225,7 @@ def pool(runs, needles):
            "eta": eta, "eta_se": eta_se, "eta_kinetic": eta_k, "eta_heat": eta_h,
            "eta_heat_se": eta_h_se, "angle_P": angle_P, "frequency": freq / omega_T,
            "frequency_se": freq_se / omega_T, "blocks": m,
-           "every": runs[0]["every"], "collisions": sum(r["collisions"] for r in runs),
-           "normal": (Pk[0, 0] - Pk[1, 1], Pk[1, 1] - Pk[2, 2])}
+           "every": runs[0]["every"], "collisions": sum(r["collisions"] for r in runs)}
     if needles:
         stats = order_statistics([b["Q"] for b in blocks])
         qxy = np.array([b["Q"][0, 1] for b in blocks])
