@@ -87,6 +87,8 @@ def _model_arrays(model, atoms):
 #: the per-particle array of periodic images (integers): ``positions + image @ cell`` is
 #: the unwrapped position; written in every trajectory frame
 IMAGE = "image"
+#: what in ``atoms`` a change of which leaves the particles' placement as it was
+KINEMATIC = frozenset({"momenta", "angular_velocity"})
 #: trajectory file names written as extended XYZ at full precision (``ExtxyzWriter``)
 EXTXYZ_SUFFIXES = (".extxyz", ".xyz")
 
@@ -505,7 +507,9 @@ class EventDrivenDynamics(MolecularDynamics):
         a = self.atoms
         arrays = _model_arrays(self.model, a)
         # the scene is validated already (_scene_model): no second detect()
-        tau = self.model.mean_free_time(a.get_volume(), a.get_masses(), a.get_velocities(),
+        # the cell is fixed between rebuilds: its volume is read once per engine
+        self._volume = a.get_volume()
+        tau = self.model.mean_free_time(self._volume, a.get_masses(), a.get_velocities(),
                                         arrays)
         old = getattr(self, "engine", None)
         if self._drive is None:
@@ -590,16 +594,25 @@ class EventDrivenDynamics(MolecularDynamics):
                 for name, x in self._state_arrays().items()}
 
     def _changed(self):
-        """Whether ``atoms`` differ from the state last written into them."""
+        """The names of what in ``atoms`` differs from the state last written into them
+        (an empty set: nothing)."""
         now = self._state_arrays()
-        if now.keys() != self._synced.keys():
-            return True
+        changed = set(now.keys() ^ self._synced.keys())
         for name, x in now.items():
-            y = self._synced[name]
+            y = self._synced.get(name)
+            if name in changed:
+                continue
             if (x is None) != (y is None) or (
                     x is not None and (x.shape != y.shape or not np.array_equal(x, y))):
-                return True
-        return False
+                changed.add(name)
+        return changed
+
+    def _resync_changed(self, changed):
+        """``resync`` after a change of ``changed`` (names); the placement is not
+        checked again when only velocities changed (a thermostat's rescaling: the
+        positions, cell and shapes are the engine's own, valid by its motion)."""
+        self.model = self._scene_model(self.atoms, geometry=not changed <= KINEMATIC)
+        self._build_engine()
 
     def resync(self):
         """Rebuild the engine from ``atoms`` (validated as at the start).
@@ -610,13 +623,13 @@ class EventDrivenDynamics(MolecularDynamics):
         the event statistics carry on. Its cost is that of building the engine: a
         prediction per particle and the tree (measured by ``benchmarks/bench_resync.py``).
         """
-        self.model = self._scene_model(self.atoms)
-        self._build_engine()
+        self._resync_changed(set(self._state_arrays()))
 
     def _pick_up_changes(self):
         """Rebuild the engine if the user changed ``atoms`` since the last sample."""
-        if self._changed():
-            self.resync()
+        changed = self._changed()
+        if changed:
+            self._resync_changed(changed)
 
     def call_observers(self):
         """Call the attached observers as ASE does (every ``interval``-th sample; a
@@ -630,24 +643,32 @@ class EventDrivenDynamics(MolecularDynamics):
             function(*args, **kwargs)
             if any(function is r or function == r for r in self._readers):
                 continue
-            if self._changed():
+            changed = self._changed()
+            if changed:
                 try:
-                    self.resync()
+                    self._resync_changed(changed)
                 except ValueError as err:
                     raise ValueError(f"after the callback {_name(function)} at sample "
                                      f"{self.nsteps} (t = {self.get_time():.6g}): {err}"
                                      ) from err
 
-    def _scene_model(self, atoms):
-        """The validated model of ``atoms``, which must be able to run the law."""
-        model = detect(atoms)
+    def _scene_model(self, atoms, geometry=True):
+        """The validated model of ``atoms``, which must be able to run the law
+        (``geometry``: as for ``models.detect``)."""
+        model = detect(atoms, geometry=geometry)
         why = model.can_collide(self.law)
         if why is not None:
             raise ValueError(f"tangential_restitution={laws.tangential_of(self.law)!r}: "
                              f"{why}")
         return model
 
-    def _update_collision_time(self):
+    def _engine_mean_free_time(self):
+        """The theory's mean free time of the engine's current velocities."""
+        p = self.engine.particles
+        return self.model.mean_free_time(self._volume, p.mass, p.vel,
+                                         self._engine_arrays())
+
+    def _update_collision_time(self, tau=None):
         """Adaptive TC model: ``t_c`` a fixed fraction of the current mean free time.
 
         Hard-core dynamics at constant ``e`` is scale-invariant (velocities times
@@ -658,11 +679,11 @@ class EventDrivenDynamics(MolecularDynamics):
         tracks collision by collision, so ``t_c`` follows the cooling continuously
         whatever the sampling (updating it only per event budget made the physics depend
         on how often the user sampled). Only velocities enter, and free flight does not
-        change them, so this runs between event budgets without synchronising.
+        change them, so this runs between event budgets without synchronising. ``tau``:
+        the mean free time of the current velocities if the caller has it.
         """
-        p = self.engine.particles
-        tau = self.model.mean_free_time(self.atoms.get_volume(), p.mass, p.vel,
-                                        self._engine_arrays())
+        if tau is None:
+            tau = self._engine_mean_free_time()
         self._mean_free_time = tau
         settings = self.engine.settings
         energy = self._energy_of_engine()
@@ -676,17 +697,19 @@ class EventDrivenDynamics(MolecularDynamics):
         settings["collision_time"] = self.collision_time
         settings["tc_energy"] = energy
 
-    def _advance(self, time=math.inf, collisions=None, bar=None):
+    def _advance(self, time=math.inf, collisions=None, bar=None, tau=None):
         """Run the engine to ``time`` or a total of ``collisions``; sync ``atoms``.
 
         Returns the fraction of the sample that ``bar`` has been advanced by (it moves
-        at every event budget, so that a long sample shows its progress)."""
+        at every event budget, so that a long sample shows its progress). ``tau``: the
+        mean free time of the velocities now, if the caller has it."""
         start = (self._engine_now(), self.engine.collisions)
         events = self.engine.book.counters[0]["events"]
         shown = 0.0
         try:
             while True:
-                self._update_collision_time()
+                self._update_collision_time(tau)
+                tau = None  # the velocities change in the event budget
                 c0, t0 = self.engine.collisions, self._engine_now()
                 status = self.engine.advance(time, collisions, EVENT_BUDGET)
                 if status == eng.Status.EVENT_BUDGET:
@@ -728,7 +751,7 @@ class EventDrivenDynamics(MolecularDynamics):
             done = max(done, (self.engine.collisions - c0) / (collisions - c0))
         return min(max(done, 0.0), 1.0)
 
-    def _warn_long_sample(self, time, collisions, projected=None):
+    def _warn_long_sample(self, time, collisions, projected=None, tau=None):
         """Warn (``LongSampleWarning``, once per run call) if the sample to ``time`` or a
         total of ``collisions`` is expected to take more than ``LONG_SAMPLE`` events per
         particle.
@@ -736,7 +759,8 @@ class EventDrivenDynamics(MolecularDynamics):
         Before the sample the expectation is the theory's: collisions at the current
         mean free time and cell crossings at the current velocities (a cooling gas slows
         down, so it errs on the long side). Inside it, ``projected`` is the sample's
-        events so far over the fraction of it done."""
+        events so far over the fraction of it done. ``tau``: the mean free time of the
+        velocities now, if the caller has it."""
         if self._long_warned:
             return
         p = self.engine.particles
@@ -751,8 +775,8 @@ class EventDrivenDynamics(MolecularDynamics):
                     "end for a very long time; Ctrl-C stops it cleanly, keeping the state "
                     "reached", LongSampleWarning, stacklevel=6)
             return
-        tau = self.model.mean_free_time(self.atoms.get_volume(), p.mass, p.vel,
-                                        self._engine_arrays())
+        if tau is None:
+            tau = self._engine_mean_free_time()
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             span = time - self._engine_now()
             # one particle never collides: its crossings run to the time
@@ -940,8 +964,11 @@ class EventDrivenDynamics(MolecularDynamics):
             while self.nsteps < self.max_steps:
                 t, c = target(j)
                 j += 1
-                self._warn_long_sample(t, c)
-                shown = self._advance(t, c, bar)
+                # one mean free time per sample, for the warning and the engine's
+                # settings (it costs an O(N) pass over the velocities)
+                tau = self._engine_mean_free_time()
+                self._warn_long_sample(t, c, tau=tau)
+                shown = self._advance(t, c, bar, tau=tau)
                 self.nsteps += 1
                 bar.update(1 - shown)
                 self.call_observers()

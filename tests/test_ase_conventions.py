@@ -61,6 +61,49 @@ def test_a_callback_that_makes_an_overlap_is_refused_by_name():
         dyn.run(2)
 
 
+def test_a_velocity_rescaling_callback_skips_the_placement_checks_but_not_the_rest(
+        monkeypatch):
+    # a thermostat changes momenta only: the overlap search (O(N), most of a rebuild's
+    # Python time) is not repeated, but bad velocities are still refused by name
+    from ase_needles.models import spheres
+
+    calls = []
+    real_check = spheres.check_overlaps
+    monkeypatch.setattr(spheres, "check_overlaps",
+                        lambda atoms: calls.append(1) or real_check(atoms))
+    atoms = sphere_gas(200, 0.2, seed=3)
+    dyn = EventDrivenDynamics(atoms, 0.5, restitution=0.9, progress=False)
+    built = len(calls)
+    e0 = atoms.get_kinetic_energy()
+
+    def rescale():
+        atoms.set_momenta(1.5 * atoms.get_momenta())
+
+    dyn.attach(rescale, interval=1)
+    dyn.run(3)
+    assert len(calls) == built
+    # the engine ran the rescaled velocities: x2.25 in energy at each of 4 calls (the
+    # first sample's included), less a few per cent of collisional loss at e = 0.9
+    assert atoms.get_kinetic_energy() > 10.0 * e0
+
+    def spoil():
+        atoms.arrays["momenta"][4, 1] = np.nan
+
+    dyn.attach(spoil, interval=-5)
+    with pytest.raises(ValueError, match=r"after the callback .*spoil.*momenta"):
+        dyn.run(3)
+
+    def push():
+        atoms.positions[1] = atoms.positions[0] + 0.1 * atoms.arrays["diameter"][0]
+
+    atoms2 = sphere_gas(200, 0.2, seed=3)
+    dyn2 = EventDrivenDynamics(atoms2, 0.5, restitution=0.9, progress=False)
+    atoms = atoms2
+    dyn2.attach(push, interval=-1)
+    with pytest.raises(ValueError, match="overlap"):
+        dyn2.run(2)
+
+
 def test_a_moved_particle_is_wrapped_and_its_image_counted():
     atoms = needle_gas(100, 0.3, seed=4)
     box = atoms.cell.lengths()

@@ -68,9 +68,12 @@ class ParticleModel:
         """Whether a scene of this family carrying the arrays ``names`` is this model."""
         return True
 
-    def validate(self, atoms):
+    def validate(self, atoms, geometry=True):
         """Raise ``ValueError`` naming the field for anything the engine cannot run
-        (the cell, positions, momenta and masses are checked before)."""
+        (the cell, positions, momenta and masses are checked before). With
+        ``geometry=False`` the checks of the particles' placement against each other
+        (spheres' overlaps) are left out: the caller vouches that positions and shapes
+        are those of a state the engine ran."""
         raise NotImplementedError
 
     def reach(self, arrays):
@@ -139,8 +142,13 @@ def model_for(names):
     return next(m for m in found if m.matches(names))
 
 
-def detect(atoms):
+def detect(atoms, geometry=True):
     """The model of ``atoms``, after validating everything the engine relies on.
+
+    ``geometry=False`` leaves out what depends on the particles' placement only (the
+    spheres' overlaps, the walls' insides): for a state whose positions, cell and shapes
+    are those the engine last wrote, where only velocities changed (a thermostat's
+    rescaling), and which the engine's own motion keeps valid.
 
     Raises
     ------
@@ -166,9 +174,10 @@ def detect(atoms):
     if missing:
         raise ValueError(f"{model.name} scene is missing the array(s) {missing}")
     check_common(atoms)
-    model.validate(atoms)
-    check_walled(atoms, model.extent({name: atoms.arrays[name] for name in model.arrays}),
-                 model.particle)
+    model.validate(atoms, geometry=geometry)
+    if geometry:
+        check_walled(atoms, model.extent({name: atoms.arrays[name] for name in model.arrays}),
+                     model.particle)
     check_double(atoms, model.moving)
     check_energy(model, atoms)
     return model

@@ -357,7 +357,7 @@ class NeedleModel(ParticleModel):
     kernels = KERNELS
     settings = {"ca_steps": nk.CA_STEPS, "ca_switch": nk.CA_SWITCH}
 
-    def validate(self, atoms):
+    def validate(self, atoms, geometry=True):
         n = len(atoms)
         masses = atoms.get_masses()
         axis = atoms.arrays["axis"]

@@ -203,10 +203,11 @@ class SphereModel(ParticleModel):
     def matches(self, names):
         return "angular_velocity" not in names and "inertia" not in names
 
-    def validate(self, atoms):
+    def validate(self, atoms, geometry=True):
         common.check_positive_array(atoms, "diameter", "sphere")
         common.check_range(atoms, atoms.arrays["diameter"].max())
-        check_overlaps(atoms)
+        if geometry:
+            check_overlaps(atoms)
 
     def can_collide(self, law):
         from ..laws import is_rough
@@ -272,7 +273,7 @@ class SpinningSphereModel(SphereModel):
     def matches(self, names):
         return not SphereModel.matches(self, names)
 
-    def validate(self, atoms):
+    def validate(self, atoms, geometry=True):
         n = len(atoms)
         common.check_finite("angular_velocity", atoms.arrays["angular_velocity"], (n, 3))
         common.check_positive_array(atoms, "inertia", "sphere")
@@ -294,7 +295,8 @@ class SpinningSphereModel(SphereModel):
                 "m sigma^2 / I times too much); sphere "
                 f"{small} has inertia = {float(inertia[small])!r}")
         common.check_range(atoms, atoms.arrays["diameter"].max())
-        check_overlaps(atoms)
+        if geometry:
+            check_overlaps(atoms)
 
     def can_collide(self, law):
         return None
