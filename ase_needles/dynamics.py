@@ -38,6 +38,7 @@ from . import engine as eng
 from . import laws
 from . import walls as walls_
 from .errors import InputTypeError, integer, real, type_name
+from .flow import flow_velocity, peculiar_temperature
 from .io import ExtxyzWriter
 from .models import detect
 
@@ -162,7 +163,10 @@ class HardBodyLogger(MDLogger):
     ``2 Ekin / (3 N k_B)`` in kelvin: ``T[K] * ase.units.kB`` is ``T_tr``). Then, in
     reduced units: ``t`` (the simulation time), ``Coll/N`` (collisions per particle),
     and for scenes that rotate ``Erot`` (rotational energy), ``T_tr`` and ``T_rot``
-    (temperatures as energies, ``analysis.temperatures``).
+    (temperatures as energies, ``analysis.temperatures``). A sheared run
+    (``shear_rate``) adds ``T_pec``, the translational temperature relative to the flow
+    (``flow.peculiar_temperature``): ASE's columns are the lab frame's, which count the
+    flow's kinetic energy too.
 
     Numbers are written with 7 significant digits (``MDLogger``'s fixed decimals would
     round a cooled gas to zero). Energies are totals, or per particle with
@@ -190,6 +194,9 @@ class HardBodyLogger(MDLogger):
                  "T[K]", "t", "Coll/N"]
         if self.rotating:
             names += [f"Erot{per}[eV]", "T_tr", "T_rot"]
+        self.sheared = getattr(dyn, "shear_rate", None) is not None
+        if self.sheared:
+            names += ["T_pec"]
         self.hdr = " ".join(f"{x:>14}" for x in names)
         self.fmt = " ".join(["%14.7g"] * len(names)) + "\n"
         if header:
@@ -213,6 +220,9 @@ class HardBodyLogger(MDLogger):
         if self.rotating:
             t_tr, t_rot = model.temperatures(a.get_masses(), a.get_velocities(), arrays)
             row += [e_rot * scale, t_tr, t_rot]
+        if self.sheared:
+            row += [peculiar_temperature(a.get_masses(), a.get_velocities(), a.positions,
+                                         np.asarray(a.cell), self.dyn.shear_rate)]
         self.logfile.write(self.fmt % tuple(row))
         self.logfile.flush()
 
@@ -229,10 +239,8 @@ def add_shear_profile(atoms, shear_rate):
     shear_rate = real("shear_rate", shear_rate, "a finite number")
     if not math.isfinite(shear_rate):
         raise ValueError(f"shear_rate must be finite, got {shear_rate!r}")
-    ly = float(np.asarray(atoms.cell)[1, 1])
-    v = atoms.get_velocities()
-    v[:, 0] += shear_rate * (np.mod(atoms.positions[:, 1], ly) - 0.5 * ly)
-    atoms.set_velocities(v)
+    atoms.set_velocities(atoms.get_velocities() + flow_velocity(
+        atoms.positions, np.asarray(atoms.cell), shear_rate))
     return atoms
 
 

@@ -34,28 +34,13 @@ import numpy as np
 
 from ._scene_analysis import _SceneAnalysis
 from .errors import real
+from .flow import _plane, flow_velocity
 
 #: default number of blocks of frames for the error bars
 BLOCKS = 5
 #: the key of ``atoms.info`` (and of a frame's comment line) under which the engine keeps
 #: the running sum ``sum r_ij (x) Delta p_i`` over collisions, 9 numbers row by row
 COLLISION_VIRIAL = "collision_virial"
-_AXIS = {"x": 0, "y": 1, "z": 2}
-
-
-def _axis(name, value):
-    if isinstance(value, str) and value in _AXIS:
-        return _AXIS[value]
-    if isinstance(value, (int, np.integer)) and 0 <= int(value) < 3:
-        return int(value)
-    raise ValueError(f"{name} must be 'x', 'y', 'z' or 0, 1, 2, got {value!r}")
-
-
-def _plane(flow, gradient):
-    f, g = _axis("flow", flow), _axis("gradient", gradient)
-    if f == g:
-        raise ValueError(f"flow and gradient must be different axes, got {flow!r} twice")
-    return f, g
 
 
 # ---------------------------------------------------------------------------------------
@@ -171,25 +156,6 @@ def isotropic_order_mean(n_axes):
 
 # ---------------------------------------------------------------------------------------
 # stress and viscosity
-
-
-def flow_velocity(positions, lattice, shear_rate, flow="x", gradient="y", origin=None):
-    """The streaming velocity ``u_f = a (r_g - r_g0)`` at each position, ``(N, 3)``.
-
-    ``r_g`` is the position's gradient coordinate brought into the primary box
-    ``[0, L_g)`` (the box's height along the gradient axis, ``lattice[g, g]`` of a cell
-    whose tilt, if any, is along the flow); ``origin`` is ``r_g0``, by default the middle
-    of the box ``L_g / 2``, where the flow is at rest.
-    """
-    f, g = _plane(flow, gradient)
-    lattice = np.asarray(lattice, dtype=np.float64)
-    height = lattice[g, g]
-    r = np.asarray(positions, dtype=np.float64)[:, g]
-    r = r - height * np.floor(r / height)
-    r0 = 0.5 * height if origin is None else float(origin)
-    u = np.zeros((len(r), 3))
-    u[:, f] = float(shear_rate) * (r - r0)
-    return u
 
 
 def kinetic_stress(masses, velocities, volume, *, positions=None, lattice=None,

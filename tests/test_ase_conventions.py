@@ -186,6 +186,29 @@ def test_logfile_has_mdloggers_columns_then_ours(tmp_path, make, rotating):
     assert n == 200
 
 
+def test_logfile_of_a_sheared_run_adds_the_temperature_relative_to_the_flow(tmp_path):
+    from ase_needles import add_shear_profile
+
+    a = 0.4
+    atoms = add_shear_profile(sphere_gas(300, 0.05, seed=2), a)
+    log = tmp_path / "sheared.log"
+    with EventDrivenDynamics(atoms, 0.5, restitution=1.0, shear_rate=a, logfile=str(log),
+                             progress=False) as dyn:
+        dyn.run(2)
+    lines = log.read_text().splitlines()
+    assert lines[0].split()[-1] == "T_pec"
+    last = [float(x) for x in lines[-1].split()]
+    ly = atoms.cell[1, 1]
+    c = atoms.get_velocities()
+    c[:, 0] -= a * (np.mod(atoms.positions[:, 1], ly) - 0.5 * ly)
+    t_pec = np.sum(atoms.get_masses()[:, None] * c**2) / (3 * len(atoms))
+    assert last[-1] == pytest.approx(t_pec, rel=1e-6)
+    # the lab frame's T[K] counts the flow too: a^2 L_y^2 / 12 per unit mass along x for
+    # particles spread evenly over the height, a third of it per degree of freedom
+    t_lab = last[4] * units.kB
+    assert t_lab - t_pec == pytest.approx(a**2 * ly**2 / 36, rel=0.25)
+
+
 # ------------------------------------------------------------------ trajectory names
 
 
