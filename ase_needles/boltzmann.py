@@ -177,7 +177,7 @@ DrivenNeedles = namedtuple("DrivenNeedles", ["vel", "mass", "angular_velocity", 
 def _drive_kick(parts, driving, i, j, t, bounds):
     """Kick ``i`` (and ``j``) as the drive does (``driving.kick``), raise the speed bound
     ``bounds[0]`` to cover them and draw the drive's next event; the energy put in."""
-    de = kick(parts, driving, i, j)
+    de = kick(parts, driving, i, j, 0.0)  # a homogeneous gas: no flow
     ds = driving.state[0]
     ds.events += 1
     ds.changed += 1 if j < 0 else 2

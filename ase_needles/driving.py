@@ -23,7 +23,10 @@ before typing: an undriven scene runs the loop it ran before this module existed
 - ``Andersen(temperature, rate, rot_temperature=None, seed=None)``: at Poisson times
   (``rate`` per particle) one particle's velocity (and angular velocity) is drawn anew
   from the Maxwellian at ``temperature`` (``rot_temperature``). Momentum is not kept:
-  it is a heat bath, for elastic equilibrium runs.
+  it is a heat bath, for elastic equilibrium runs. Under Lees-Edwards boundaries the
+  velocity is drawn about the local flow ``u_x = shear_rate (y - L_y/2)`` at the
+  particle's ``y`` in the primary box (the thermostatted uniform shear flow); angular
+  velocities are drawn about zero, as without shear (``docs/driven.md``, "Under shear").
 
 Each drive event moves only the particles it changes to its time, changes them, counts
 them as having changed course (their collision counters, so that every prediction with
@@ -80,6 +83,9 @@ temperature : float
     ``T = m <v^2>/3`` of the bath (an energy), positive.
 rate : float
     Resamplings per particle per unit time, positive.
+    Under Lees-Edwards boundaries (``shear_rate``) the new velocity is drawn about the
+    local flow ``shear_rate (y - L_y/2) e_x``: ``temperature`` is that of the peculiar
+    velocities.
 rot_temperature : float, optional
     Temperature of the angular velocities drawn (``I <w^2>/2`` for needles, ``I <w^2>/3``
     for spheres); default ``temperature``. Ignored for spheres that carry no spin.
@@ -272,8 +278,13 @@ def pick(driving, n):
     """The particles of ``n`` the next drive event changes: ``(i, j)``, ``j = -1`` for one."""
 
 
-def kick(p, driving, i, j):
-    """Change ``i`` (and ``j``), both moved to the event's time; return the energy put in."""
+def kick(p, driving, i, j, flow):
+    """Change ``i`` (and ``j``), both moved to the event's time; return the energy put in.
+
+    ``flow`` is the streaming velocity along x at ``i``'s position (Lees-Edwards
+    boundaries, ``engine.boundaries.flow_velocity``; 0 elsewhere): the centre of an
+    Andersen draw. White-noise kicks change velocities by impulses, the same in every
+    frame, and do not read it."""
 
 
 def schedule(driving, t):
@@ -351,7 +362,7 @@ def _pick_andersen(driving, n):
     return int(uniform(driving.rng) * n), -1
 
 
-def _kick_white(p, driving, i, j):
+def _kick_white(p, driving, i, j, flow):
     s = driving.rng
     a, b = normal_pair(s)
     c, _ = normal_pair(s)
@@ -369,12 +380,16 @@ def _kick_white(p, driving, i, j):
     return de
 
 
-def _kick_andersen(p, driving, i, j):
+def _kick_andersen(p, driving, i, j, flow):
     s = driving.rng
     sd = math.sqrt(driving.temperature / p.mass[i])
     a, b = normal_pair(s)
     c, _ = normal_pair(s)
     v2 = (sd * a, sd * b, sd * c)
+    if flow != 0.0:
+        # thermostatted uniform shear flow: the bath moves with the local flow (the
+        # test keeps the unsheared draw, and its digest, bit for bit)
+        v2 = (v2[0] + flow, v2[1], v2[2])
     v = row(p.vel, i)
     store(p.vel, i, v2)
     de = 0.5 * p.mass[i] * (dot(v2, v2) - dot(v, v))
@@ -403,7 +418,7 @@ def _ov_pick(driving, n):
 
 
 @overload(kick, jit_options=JIT, inline="always")
-def _ov_kick(p, driving, i, j):
+def _ov_kick(p, driving, i, j, flow):
     return _drive_of(driving)[1]
 
 

@@ -509,6 +509,16 @@ class EventDrivenDynamics(MolecularDynamics):
                                         arrays)
         old = getattr(self, "engine", None)
         if self._drive is None:
+            tau_drive = tau
+            if self.shear_rate:
+                # the default kick rate counts the thermal mean free time: the
+                # temperature of the peculiar velocities, not the flow's energy
+                # (docs/driven.md, "Under shear")
+                v = a.get_velocities()
+                ly = float(a.cell[1, 1])
+                v[:, 0] -= self.shear_rate * (np.mod(a.positions[:, 1], ly) - 0.5 * ly)
+                tau_drive = self.model.mean_free_time(a.get_volume(), a.get_masses(), v,
+                                                      arrays)
             self._drive = drv.compile_driving(
                 self.driving, a.get_masses(), a.arrays.get("inertia"),
                 self.model.rotational_dof, tau, a.info)

@@ -7,7 +7,11 @@ compare the lines: ``PYTHONPATH=<other tree> python benchmarks/trajectory_digest
 A change that only moves code around (what is inlined, how it is compiled) must print the
 same digests; a change of arithmetic in general does not.
 
-Run:  python benchmarks/trajectory_digest.py [--collisions 4000]
+``--driven`` adds driven scenes (``ase_needles.driving``), periodic and under
+Lees-Edwards boundaries at ``shear_rate=0`` (at rest) and, for white noise with a fixed
+kick rate, at a finite shear rate.
+
+Run:  python benchmarks/trajectory_digest.py [--collisions 4000] [--driven]
 """
 
 import argparse
@@ -16,7 +20,8 @@ import hashlib
 import numpy as np
 
 import ase_needles
-from ase_needles import EventDrivenDynamics, needle_gas, sphere_gas
+from ase_needles import EventDrivenDynamics, add_shear_profile, needle_gas, sphere_gas
+from ase_needles.driving import Andersen, WhiteNoise
 
 #: name: (builder, its arguments, dynamics keywords)
 SCENES = {
@@ -30,13 +35,34 @@ SCENES = {
                                                    rot_temperature=1.0),
                                   dict(restitution=0.9, tangential_restitution=0.5)),
 }
+#: the driven scenes of ``--driven`` (the sheared one starts in the flow)
+DRIVEN = {
+    "spheres andersen": (sphere_gas, dict(n=2000, packing_fraction=0.3, seed=3),
+                         dict(restitution=1.0, driving=Andersen(1.0, 0.5, seed=5))),
+    "spheres andersen shear=0": (sphere_gas, dict(n=2000, packing_fraction=0.3, seed=3),
+                                 dict(restitution=1.0, shear_rate=0.0,
+                                      driving=Andersen(1.0, 0.5, seed=5))),
+    "needles andersen shear=0": (needle_gas, dict(n=1000, density=0.72, seed=3),
+                                 dict(restitution=1.0, shear_rate=0.0,
+                                      driving=Andersen(1.0, 0.5, seed=5))),
+    "needles white noise": (needle_gas, dict(n=1000, density=0.72, seed=3),
+                            dict(restitution=0.8, driving=WhiteNoise(
+                                1.0, rot_heating_rate=0.5, seed=5))),
+    "spheres white noise shear=0.1": (sphere_gas, dict(n=2000, packing_fraction=0.3,
+                                                       seed=3),
+                                      dict(restitution=0.9, shear_rate=0.1,
+                                           driving=WhiteNoise(1.0, kick_rate=20.0,
+                                                              seed=5))),
+}
 ARRAYS = ("axis", "angular_velocity")
 
 
 def digest(name, collisions):
     """The scene's digest after ``collisions`` collisions (hex SHA-1)."""
-    build, kwargs, dyn_kwargs = SCENES[name]
+    build, kwargs, dyn_kwargs = {**SCENES, **DRIVEN}[name]
     atoms = build(**kwargs)
+    if dyn_kwargs.get("shear_rate"):
+        atoms = add_shear_profile(atoms, dyn_kwargs["shear_rate"])
     dyn = EventDrivenDynamics(atoms, 1.0, progress=False, **dyn_kwargs)
     dyn.run_until(collisions=collisions)
     h = hashlib.sha1()
@@ -52,9 +78,11 @@ def digest(name, collisions):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--collisions", type=int, default=4000)
+    parser.add_argument("--driven", action="store_true",
+                        help="add the driven scenes (DRIVEN)")
     args = parser.parse_args(argv)
     print(f"# {ase_needles.__file__}")
-    for name in SCENES:
+    for name in [*SCENES, *(DRIVEN if args.driven else ())]:
         print(f"{name:28s} {digest(name, args.collisions)}")
 
 

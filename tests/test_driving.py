@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from ase_needles import EventDrivenDynamics, needle_gas, sphere_gas
+from ase_needles import EventDrivenDynamics, add_shear_profile, needle_gas, sphere_gas
 from ase_needles.driving import Andersen, NoDriving, WhiteNoise
 from ase_needles.rng import state_from_text
 from ase_needles.statistics import sonine_coefficient
@@ -122,6 +122,113 @@ def test_andersen_brings_an_elastic_gas_to_the_bath_maxwellian():
     assert abs(np.mean(a2s)) < 4.0 * math.sqrt(8.0 / 3.0 / len(atoms)) / math.sqrt(5)
     sample = np.concatenate(vs[::5])
     assert stats.kstest(sample / math.sqrt(2.0), "norm").pvalue > 1e-3
+
+
+def _sheared_andersen_blocks(atoms, shear_rate, rate, blocks, block_time, dt, bins):
+    """Run ``atoms`` (started in the flow) sheared at ``shear_rate`` with an Andersen
+    bath at T = 1 and ``rate``, burn in 10 time units, then per block of ``block_time``
+    (samples every ``dt``): the mean peculiar ``T_tr``, ``T_rot`` (0 without spin), the
+    viscous heating per particle and resampling, ``-a (<K_xy> + dW_yx/dt) / (N rate)``
+    (``docs/driven.md``, "Under shear"; ``K_xy = sum m c_x c_y``, ``W_yx`` the engine's
+    exact collisional virial), the slope ``cov(y, v_x) / var(y)`` of the lab velocities
+    and the mean peculiar ``c_x`` in ``bins`` slabs across the gradient."""
+    a, n = shear_rate, len(atoms)
+    dyn = EventDrivenDynamics(atoms, dt, restitution=1.0, shear_rate=a, progress=False,
+                              driving=Andersen(1.0, rate, seed=22))
+    dyn.run(round(10.0 / dt))
+    ly = atoms.cell[1, 1]
+    dof = dyn.model.rotational_dof
+    m = atoms.get_masses()
+    out = []
+    for _ in range(blocks):
+        w0 = atoms.info["collision_virial"][3]  # W_yx, row by row
+        rows = []
+        for _ in range(round(block_time / dt)):
+            dyn.run(1)
+            y = np.mod(atoms.positions[:, 1], ly)
+            v = atoms.get_velocities()
+            c = v.copy()
+            c[:, 0] -= a * (y - 0.5 * ly)
+            t_rot = 0.0
+            if dof:
+                t_rot = float(np.sum(atoms.arrays["inertia"][:, None]
+                                     * atoms.arrays["angular_velocity"] ** 2)) / (dof * n)
+            slab = np.minimum((y / ly * bins).astype(int), bins - 1)
+            rows.append((np.sum(m[:, None] * c**2) / (3 * n), t_rot,
+                         np.sum(m * c[:, 0] * c[:, 1]),
+                         np.cov(y, v[:, 0])[0, 1] / np.var(y, ddof=1),
+                         *(np.bincount(slab, c[:, 0], bins) / np.bincount(slab, None, bins))))
+        rows = np.array(rows)
+        heating = -a * (rows[:, 2].mean() + (atoms.info["collision_virial"][3] - w0)
+                        / block_time)
+        out.append((rows[:, 0].mean(), rows[:, 1].mean(), heating / (n * rate),
+                    *rows[:, 3:].mean(axis=0)))
+    return np.array(out), dof
+
+
+def _check_the_flow(out, a):
+    """The slope within 4 standard errors of ``a`` (themselves below 0.02 a) and every
+    slab's mean peculiar ``c_x`` within 4 of its standard errors of 0."""
+    se = out.std(axis=0, ddof=1) / math.sqrt(len(out))
+    assert se[3] < 0.02 * a
+    assert abs(out[:, 3].mean() - a) < 4.0 * se[3], (out[:, 3].mean(), se[3])
+    slabs, slabs_se = out[:, 4:].mean(axis=0), se[4:]
+    assert np.all(np.abs(slabs) < 4.0 * slabs_se), (slabs, slabs_se)
+
+
+def test_andersen_under_shear_holds_the_bath_in_the_local_frame():
+    """Elastic spheres in uniform shear flow (2000 at ``phi = 0.05``, ``a = 0.05``, so
+    the flow spans ``a L_y = 1.4`` thermal speeds) with an Andersen bath at ``T = 1``
+    resampling once per particle per time unit, about a collision time: over 8 blocks
+    of 25 time units
+
+    - the peculiar temperature is the bath's plus the viscous heating's share
+      (``T - 1 - dT``, ``dT = -a V P_xy / (3/2 N rate)`` from the block's own stress, about
+      0.0013 here), zero within 4 standard errors of the blocks (measured 0.0002 +-
+      0.0011);
+    - the mean flow stays linear with slope ``a``: the slope of ``v_x`` on ``y`` within 4
+      standard errors (measured 0.0503 +- 0.0004), and the mean peculiar velocity of each
+      of 8 slabs zero within 4 of its standard errors (about 0.006).
+
+    A bath drawing about zero instead (before the draw knew of the flow) takes the flow
+    out of every resampled particle: measured on the same run, the slope falls to
+    0.0072, the slabs' ``c_x`` reach +-0.47 and the peculiar temperature rises by 0.054
+    (120 and 35 standard errors). The standard errors themselves are bounded (below
+    0.003 and 0.02 a) so that the test cannot pass by noise alone."""
+    a, rate = 0.05, 1.0
+    atoms = add_shear_profile(sphere_gas(2000, 0.05, seed=21), a)
+    out, _ = _sheared_andersen_blocks(atoms, a, rate, blocks=8, block_time=25.0, dt=0.5,
+                                      bins=8)
+    deviation = out[:, 0] - 1.0 - out[:, 2] / 1.5
+    err = deviation.std(ddof=1) / math.sqrt(len(out))
+    assert err < 0.003
+    assert abs(deviation.mean()) < 4.0 * err, (deviation.mean(), err)
+    assert 0.0 < out[:, 2].mean() < 0.01  # viscous heating, small at this shear rate
+    _check_the_flow(out, a)
+
+
+def test_andersen_under_shear_keeps_the_flow_of_needles():
+    """Elastic needles (1000 at ``n L^3 = 0.5``, ``a = 0.1``: ``a L_y = 1.26``) with the
+    bath at ``T = T_rot = 1`` resampling once per particle per time unit, 8 blocks of 10
+    time units. Needles are drawn in the local frame as spheres are (the same kernel),
+    their angular velocities about zero. The energy balance per particle and
+    resampling, ``3/2 (T_tr - 1) + (T_rot - 1) = -a V P_xy / (N rate)`` (the bath
+    resets both channels; the collisions only move energy between them), within 4
+    standard errors of the blocks (measured 0.006 +- 0.009, the heating 0.007), and the
+    flow as for spheres (slope measured 0.1005 +- 0.0003, 4 slabs). Drawing about zero
+    (the same run before): the balance off by 0.079 (9 errors), the slope 0.029, the
+    slabs' ``c_x`` at +-0.34 (40 errors). The temperature check is the weak one here
+    (the spheres' test is the sharp one); the flow is what fails first."""
+    a, rate = 0.1, 1.0
+    atoms = add_shear_profile(needle_gas(1000, 0.5, seed=21), a)
+    out, dof = _sheared_andersen_blocks(atoms, a, rate, blocks=8, block_time=10.0, dt=0.5,
+                                        bins=4)
+    assert dof == 2
+    deviation = 1.5 * (out[:, 0] - 1.0) + (out[:, 1] - 1.0) - out[:, 2]
+    err = deviation.std(ddof=1) / math.sqrt(len(out))
+    assert err < 0.012  # so that the draw about zero (0.079 off) would fail
+    assert abs(deviation.mean()) < 4.0 * err, (deviation.mean(), err)
+    _check_the_flow(out, a)
 
 
 def test_white_noise_steady_state_of_spheres_against_the_balance():

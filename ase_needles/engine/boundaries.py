@@ -33,7 +33,8 @@ What the loop asks of a boundary (all compile-time dispatched here):
 
 What the shear adds (compile-time constants or no-ops for the other boundaries):
 ``is_sheared``, ``shear_frame`` (the offset now, its whole turns and the image's
-velocity), ``add_virial`` and ``shift_clock`` (the offset carried across a
+velocity), ``flow_velocity`` (the streaming velocity at a height, which an Andersen
+thermostat draws about), ``add_virial`` and ``shift_clock`` (the offset carried across a
 synchronisation).
 
 A new boundary is a named tuple, its answers to the three functions above, and
@@ -182,6 +183,13 @@ def shear_frame(boundary, bk, now):
     to the box; ``(0.0, 0, 0.0)`` without shear (compiled only)."""
 
 
+def flow_velocity(boundary, bk, y):
+    """The streaming velocity along x of uniform shear flow at height ``y`` of the
+    primary box, ``shear_rate (y - L_y/2)`` (``docs/lees_edwards.md``), the convention of
+    ``add_shear_profile`` and of the peculiar velocities; ``0.0`` without shear
+    (compiled only)."""
+
+
 def add_virial(boundary, r, dp):
     """Add ``r (x) dp`` to the running collision virial (compiled only; nothing without
     shear)."""
@@ -240,6 +248,14 @@ def _no_frame(boundary, bk, now):
     return 0.0, 0, 0.0
 
 
+def _flow_at(boundary, bk, y):
+    return boundary.shear_rate * (y - 0.5 * bk.box[1])
+
+
+def _no_flow(boundary, bk, y):
+    return 0.0
+
+
 def _add_virial(boundary, r, dp):
     w = boundary.virial
     for a in range(3):
@@ -282,6 +298,11 @@ def _ov_is_sheared(boundary):
 @overload(shear_frame, jit_options=_INLINE)
 def _ov_shear_frame(boundary, bk, now):
     return _offset_at if boundary_of_type(boundary).sheared else _no_frame
+
+
+@overload(flow_velocity, jit_options=_INLINE)
+def _ov_flow_velocity(boundary, bk, y):
+    return _flow_at if boundary_of_type(boundary).sheared else _no_flow
 
 
 @overload(add_virial, jit_options=_INLINE)
@@ -378,7 +399,8 @@ def seed_streams(seeds):
 
 
 __all__ = ["Periodic", "Walls", "LeesEdwards", "OFFSET", "TURNS", "is_sheared",
-           "shear_frame", "image_shift", "deferred_shift", "add_virial", "shift_clock",
+           "shear_frame", "flow_velocity", "image_shift", "deferred_shift", "add_virial",
+           "shift_clock",
            "carry_offset", "lees_edwards",
            "box_offset", "OPEN", "HARD", "THERMAL", "register", "has_walls",
            "neighbour_cell", "face_open", "boundary_of_type", "uniform", "gaussian",

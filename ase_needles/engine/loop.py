@@ -24,6 +24,7 @@ from ..driving import kick, pick, schedule
 from ..vec import JIT, prefetch, row, scale, sub
 from .boundaries import (
     add_virial,
+    flow_velocity,
     has_walls,
     image_shift,
     is_sheared,
@@ -538,12 +539,14 @@ def drive(p, bk, boundary, driving, t):
     moved to ``t`` and changed, counted as having changed course (every prediction with
     them is invalidated, as after a collision; the needles' just-collided pair is
     forgotten, since its motion since the contact is no longer free flight) and predicted
-    again; the energy put in is added to the tracked energy."""
+    again; the energy put in is added to the tracked energy. Under Lees-Edwards
+    boundaries an Andersen draw is centred on the local flow at ``i``'s ``y`` now
+    (``flow_velocity``; 0 for every other boundary)."""
     i, j = pick(driving, p.pos.shape[0])
     move_to(p, i, t)
     if j >= 0:
         move_to(p, j, t)
-    de = kick(p, driving, i, j)
+    de = kick(p, driving, i, j, flow_velocity(boundary, bk, p.pos[i, 1]))
     st = bk.settings[0]
     st.energy += de
     ds = driving.state[0]
