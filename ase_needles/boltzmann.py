@@ -651,6 +651,7 @@ class DSMC:
         self.bounds = np.zeros(3)
         self._rebound()
         self.rng = seed_state(seed)
+        self._moment_calls = 0  # collision_moments without a seed of its own
         self._drive = None
         self._parts = None
         if type(self.driving) is not drv.NoDriving:
@@ -757,7 +758,10 @@ class DSMC:
         samples : int
             Pairs drawn; the standard errors fall as ``samples**-1/2``.
         seed : int, optional
-            Seed of the draws (independent of the run's own generator).
+            Seed of the draws. Default: derived from the run's generator as it is now
+            and the number of such calls so far, so a seeded DSMC gives the same
+            moments at every run of the same script, each call its own draws; the run's
+            generator is read, not advanced (the run goes on as without the call).
 
         Returns
         -------
@@ -769,6 +773,9 @@ class DSMC:
         samples = int(samples)
         if samples < 2:
             raise ValueError(f"samples must be at least 2, got {samples}")
+        if seed is None:
+            self._moment_calls += 1
+            seed = [int(x) for x in self.rng] + [self._moment_calls]
         rng = seed_state(seed)
         sums = np.zeros(6)
         if self.model == "needles":

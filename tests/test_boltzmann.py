@@ -329,3 +329,21 @@ def test_numba_cache_is_stamped_with_this_module():
     stamp = _cache._own_stamp(boltzmann.__file__)
     assert len(stamp) == 1 and stamp[0][0] == "boltzmann.py"
     assert _cache._own_stamp(needle_kernels.__file__) == ()
+
+
+def test_collision_moments_without_a_seed_follow_the_dsmc_seed():
+    """``collision_moments`` without a seed of its own is reproducible from the DSMC's
+    seed (two DSMCs of one seed give the same numbers, call by call), each call draws
+    anew (the second differs from the first), and the run's generator is untouched:
+    a DSMC that called it advances bit for bit as one that did not."""
+    def gas(calls):
+        d = DSMC(sphere_gas(300, 0.1, seed=2), restitution=0.8, seed=9)
+        out = [d.collision_moments(2000) for _ in range(calls)]
+        d.advance(0.5)
+        return d, out
+
+    (a, ma), (b, mb), (c, _) = gas(2), gas(2), gas(0)
+    assert ma == mb
+    assert ma[0]["frequency"] != ma[1]["frequency"]
+    assert np.array_equal(a.vel, c.vel) and np.array_equal(a.vel, b.vel)
+    assert a.collisions == c.collisions > 0
