@@ -278,7 +278,10 @@ class EventDrivenDynamics(MolecularDynamics):
         or a pair ``(lower, upper)``). Closed faces not given get an elastic ``Wall()``;
         a wall on a periodic face is refused. Every particle must lie inside the cell
         along a closed direction (needles with both tips). Wall contacts are counted in
-        ``statistics()["wall_collisions"]``, not in ``collisions``.
+        ``statistics()["wall_collisions"]``, not in ``collisions``. The frames record
+        the walls (``atoms.info["walls"]``, and ``"walls_rng"``, the thermal walls'
+        streams): without ``walls`` a frame's record is rebuilt, streams and all, and a
+        record contradicting ``atoms.pbc`` is refused (``docs/walls.md``).
     shear_rate : float, optional
         Uniform shear flow with Lees-Edwards (sliding-brick) boundaries
         (``docs/lees_edwards.md``): the images across the
@@ -352,9 +355,11 @@ class EventDrivenDynamics(MolecularDynamics):
                  search_horizon=HORIZON_MEAN_FREE_TIMES, append_trajectory=False,
                  progress=None, driving=None, **kwargs):
         self.law = laws.make_law(restitution, tangential_restitution)
-        #: the wall of each face (``walls.FACES``; ``None``: periodic)
-        self.walls = walls_.resolve(walls, getattr(atoms, "pbc", True))
-        self.boundary = walls_.boundary(self.walls)
+        #: the wall of each face (``walls.FACES``; ``None``: periodic); a frame's
+        #: record of its walls rebuilds them when ``walls`` is not given
+        self.walls, wall_rng = walls_.resumed(walls, getattr(atoms, "pbc", True),
+                                              getattr(atoms, "info", None))
+        self.boundary = walls_.boundary(self.walls, wall_rng)
         #: the shear rate of Lees-Edwards boundaries (``None``: none)
         self.shear_rate = None
         if shear_rate is not None:
@@ -521,7 +526,7 @@ class EventDrivenDynamics(MolecularDynamics):
                                                       arrays)
             self._drive = drv.compile_driving(
                 self.driving, a.get_masses(), a.arrays.get("inertia"),
-                self.model.rotational_dof, tau, a.info)
+                self.model.rotational_dof, tau_drive, a.info)
         self.engine = eng.EventEngine(
             self.model, a.positions, a.get_velocities(), a.get_masses(), arrays,
             np.diag(np.asarray(a.cell)), law=self.law, collision_time=self.collision_time,
@@ -574,6 +579,11 @@ class EventDrivenDynamics(MolecularDynamics):
             a.info["walls"] = described
         else:
             a.info.pop("walls", None)
+        if walls_.has_thermal(self.walls):
+            # the thermal walls' streams now: a resumed run draws on from here
+            a.info["walls_rng"] = walls_.rng_to_text(self.boundary.rng)
+        else:
+            a.info.pop("walls_rng", None)
         if self.shear_rate is not None:
             a.info["shear_rate"] = self.shear_rate
             a.info["box_offset"] = self.box_offset

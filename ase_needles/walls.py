@@ -18,10 +18,13 @@ upper)``); closed faces not named get an elastic ``Wall()``, and so does every c
 when ``walls`` is ``None``.
 
 Here the public wall objects and their translation into the compiled boundary
-(``engine.boundaries.Walls``).
+(``engine.boundaries.Walls``), and the record of the walls in a frame
+(``atoms.info["walls"]``, ``"walls_rng"``) from which a resumed run rebuilds them
+(``from_info``; ``docs/walls.md``, "Frames and resuming").
 """
 
 import math
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +34,13 @@ from .errors import InputTypeError, is_real, type_name
 #: the faces, in the engine's order ``2 k + upper``
 FACES = ("x-", "x+", "y-", "y+", "z-", "z+")
 AXES = ("x", "y", "z")
+
+
+def _text(x):
+    """``x`` as the shortest text that reads back as the same float (``repr``), without
+    a trailing ``.0``: ``1`` and ``0.6`` as before, ``0.123456789`` in full."""
+    text = repr(float(x))
+    return text[:-2] if text.endswith(".0") else text
 
 
 def _real(name, value, what):
@@ -61,7 +71,7 @@ class Wall:
         object.__setattr__(self, "restitution", e)
 
     def describe(self):
-        return f"wall(e={self.restitution:g})"
+        return f"wall(e={_text(self.restitution)})"
 
 
 @dataclass(frozen=True)
@@ -95,7 +105,7 @@ class ThermalWall:
                                  f"integer, got {self.seed!r}") from err
 
     def describe(self):
-        return f"thermal(T={self.temperature:g})"
+        return f"thermal(T={_text(self.temperature)})"
 
 
 _WALL_TYPES = (Wall, ThermalWall)
@@ -196,9 +206,104 @@ def boundary(faces, rng=None):
 
 def describe(faces):
     """The ``atoms.info["walls"]`` entry of the walls ``faces``: ``"z-:wall(e=1) ..."``
-    (empty if none)."""
+    (empty if none), every number in full (``from_info`` reads back the same walls)."""
     return " ".join(f"{name}:{w.describe()}" for name, w in zip(FACES, faces, strict=True)
                     if w is not None)
 
 
-__all__ = ["Wall", "ThermalWall", "FACES", "resolve", "boundary", "describe"]
+_ENTRY = re.compile(r"^(?P<face>[xyz][-+]):(?:wall\(e=(?P<e>[^()\s]+)\)"
+                    r"|thermal\(T=(?P<t>[^()\s]+)\))$")
+
+
+def from_info(text, pbc):
+    """The walls of every face recorded in a frame's ``atoms.info["walls"]``
+    (``describe``), checked against the frame's ``pbc``; thermal walls without seeds
+    (their streams are ``walls_rng``'s, ``rng_from_text``).
+
+    Raises
+    ------
+    ValueError
+        Naming ``atoms.info['walls']``: an entry that is not ``describe``'s, a face twice,
+        a wall on a face that ``pbc`` makes periodic, or a closed face without a wall (a
+        frame whose ``pbc`` was changed after it was written).
+    """
+    pbc = np.broadcast_to(np.asarray(pbc, dtype=bool), (3,))
+    faces = [None] * 6
+    for entry in str(text).split():
+        m = _ENTRY.match(entry)
+        if m is None:
+            raise ValueError(f"atoms.info['walls']: {entry!r} is not a wall record "
+                             "('z-:wall(e=1)' or 'z+:thermal(T=2)')")
+        f = FACES.index(m["face"])
+        if faces[f] is not None:
+            raise ValueError(f"atoms.info['walls']: the face {m['face']} is given twice "
+                             f"in {text!r}")
+        try:
+            faces[f] = (Wall(float(m["e"])) if m["e"] is not None
+                        else ThermalWall(float(m["t"])))
+        except ValueError as err:
+            raise ValueError(f"atoms.info['walls']: {entry!r}: {err}") from None
+    for f in range(6):
+        if (faces[f] is None) != bool(pbc[f // 2]):
+            state = "periodic" if pbc[f // 2] else "closed"
+            raise ValueError(
+                f"atoms.info['walls'] = {text!r} contradicts atoms.pbc = {pbc.tolist()}: "
+                f"the face {FACES[f]} is {state} but the record "
+                f"{'has a wall there' if faces[f] is not None else 'has none'}; give "
+                "walls= for the closed faces, or delete atoms.info['walls'] (or restore "
+                "pbc)")
+    return tuple(faces)
+
+
+def rng_to_text(rng):
+    """The thermal walls' streams (``Walls.rng``, six ``uint64``) as 96 hexadecimal
+    digits, what ``atoms.info["walls_rng"]`` carries."""
+    return "".join(f"{int(x):016x}" for x in np.asarray(rng, dtype=np.uint64))
+
+
+def rng_from_text(text):
+    """The streams written by ``rng_to_text``; ``ValueError`` naming
+    ``atoms.info['walls_rng']`` for anything else."""
+    text = str(text)
+    try:
+        if len(text) != 96:
+            raise ValueError
+        return np.array([int(text[k:k + 16], 16) for k in range(0, 96, 16)],
+                        dtype=np.uint64)
+    except ValueError:
+        raise ValueError("atoms.info['walls_rng'] must be 96 hexadecimal digits (six "
+                         f"streams), got {text!r}") from None
+
+
+def has_thermal(faces):
+    """Whether any face of ``faces`` is a thermal wall (draws random numbers)."""
+    return any(isinstance(w, ThermalWall) for w in faces)
+
+
+def resumed(walls, pbc, info):
+    """The walls of a run on ``atoms`` with ``pbc`` and ``info``, and the streams to
+    carry on (``None``: seed them from the walls): ``walls`` given wins, else the
+    frame's record (``from_info``), else the elastic walls of ``resolve``.
+
+    A frame's ``walls_rng`` goes on when the walls are the recorded ones and no thermal
+    wall brings a seed of its own (as a driving without a seed goes on with the frame's
+    ``driving_rng``), so a resumed run draws what the interrupted one would have.
+    """
+    faces = resolve(walls, pbc)
+    text = info.get("walls") if info is not None else None
+    if not text:
+        return faces, None
+    recorded = from_info(text, pbc) if walls is None else None
+    if recorded is not None:
+        faces = recorded
+    elif describe(faces) != str(text):
+        return faces, None  # other walls than the frame's: a new run of its own
+    if "walls_rng" not in info or not has_thermal(faces):
+        return faces, None
+    if any(isinstance(w, ThermalWall) and w.seed is not None for w in faces):
+        return faces, None
+    return faces, rng_from_text(info["walls_rng"])
+
+
+__all__ = ["Wall", "ThermalWall", "FACES", "resolve", "boundary", "describe", "from_info",
+           "resumed", "rng_to_text", "rng_from_text", "has_thermal"]

@@ -513,3 +513,108 @@ def test_builders_put_everything_inside():
         assert spheres.positions[:, k].min() >= r
         assert spheres.positions[:, k].max() <= spheres.cell[k, k] - r
     assert reach_outside(spheres) == 0.0
+
+
+# ---------------------------------------------------------------------------------------
+# frames and resuming
+
+
+def _walled_run(path):
+    """100 elastic spheres between a thermal wall (T = 2) below and an inelastic hard
+    wall above, with a restitution no short format keeps, frames 1 time unit apart
+    (5 with the start)."""
+    atoms = sphere_gas(100, 0.05, seed=12, pbc=SLAB)
+    walls = {"z": (ThermalWall(2.0, seed=5), Wall(0.123456789))}
+    dyn = EventDrivenDynamics(atoms, 1.0, restitution=1.0, walls=walls, trajectory=path,
+                              progress=False)
+    dyn.run(4)
+    dyn.close()
+    return dyn, atoms
+
+
+def test_a_walled_run_resumes_with_its_walls(tmp_path):
+    """A frame read back from the trajectory rebuilds the walls without ``walls=``: the
+    same faces, restitution to the last bit, temperature, and the thermal wall's stream
+    where the run had it (``walls_rng``), so the resumed run draws what the
+    uninterrupted one drew.
+
+    What holds is not bit-identity: the resumed engine predicts every event afresh from
+    the frame, and a contact time computed from the synchronised state differs in the
+    last bits from the one the uninterrupted run predicted earlier. Over the 2 time
+    units resumed (about 80 pair and 25 wall collisions) that round-off grows by the
+    chaos of hard spheres to 4e-14 in the positions and 7e-14 in the velocities
+    (measured; 3e-13 and 5e-13 for seeds 13 and 14), while the elastic walls the frame
+    gave before moved particles by 10 and velocities by 5: positions and velocities are
+    compared to 1e-8. The same collisions are counted and the thermal wall's stream
+    ends where the uninterrupted run's does (the same number of draws). Two resumes of
+    one frame are bit-identical."""
+    from ase.io import read
+
+    path = tmp_path / "walled.extxyz"
+    dyn, end = _walled_run(path)
+    assert end.info["walls"] == "z-:thermal(T=2) z+:wall(e=0.123456789)"
+    assert len(end.info["walls_rng"]) == 96
+    frames = read(path, index=":")
+    assert len(frames) == 5
+    start = frames[2].copy()
+    frame = frames[2]
+    resumed = EventDrivenDynamics(frame, 1.0, restitution=1.0, progress=False)
+    assert resumed.walls[4] == ThermalWall(2.0)  # the record, without the seed
+    assert resumed.walls[5] == Wall(0.123456789)
+    assert resumed.walls[:4] == (None,) * 4
+    for name in ("kind", "restitution", "temperature"):
+        np.testing.assert_array_equal(getattr(resumed.boundary, name),
+                                      getattr(dyn.boundary, name))
+    np.testing.assert_array_equal(resumed.boundary.rng, _rng_of(start))
+    resumed.run(2)
+    assert resumed.statistics()["wall_collisions"] > 10
+    assert resumed.collisions == end.info["collisions"]
+    assert frame.info["walls_rng"] == end.info["walls_rng"]  # the same draws, in order
+    np.testing.assert_allclose(frame.positions, end.positions, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(frame.get_velocities(), end.get_velocities(), rtol=0,
+                               atol=1e-8)
+    twice = start.copy()  # a second resume from the frame: the first, bit for bit
+    EventDrivenDynamics(twice, 1.0, restitution=1.0, progress=False).run(2)
+    assert np.array_equal(twice.positions, frame.positions)
+    assert np.array_equal(twice.get_momenta(), frame.get_momenta())
+
+    # given walls= the same walls without seeds go on with the stream too; a seed of its
+    # own starts another
+    same = EventDrivenDynamics(start.copy(), 1.0, restitution=1.0, progress=False,
+                               walls={"z": (ThermalWall(2.0), Wall(0.123456789))})
+    np.testing.assert_array_equal(same.boundary.rng, _rng_of(start))
+    other = EventDrivenDynamics(start.copy(), 1.0, restitution=1.0, progress=False,
+                                walls={"z": (ThermalWall(2.0, seed=6), Wall(0.123456789))})
+    assert not np.array_equal(other.boundary.rng, _rng_of(start))
+
+
+def _rng_of(frame):
+    from ase_needles.walls import rng_from_text
+
+    return rng_from_text(frame.info["walls_rng"])
+
+
+def test_a_frame_whose_walls_contradict_its_pbc_is_refused(tmp_path):
+    """A walled frame made periodic along z, or a record that is not one, is refused
+    naming ``atoms.info['walls']``, before any work; removing the record runs it as
+    the new scene it is."""
+    path = tmp_path / "walled.extxyz"
+    _, end = _walled_run(path)
+    periodic = end.copy()
+    periodic.pbc = True
+    with pytest.raises(ValueError, match=r"atoms.info\['walls'\].*contradicts atoms.pbc"):
+        EventDrivenDynamics(periodic, 0.5, restitution=1.0)
+    bad = end.copy()
+    bad.info["walls"] = "z-:sticky z+:wall(e=1)"
+    with pytest.raises(ValueError, match=r"atoms.info\['walls'\]: 'z-:sticky'"):
+        EventDrivenDynamics(bad, 0.5, restitution=1.0)
+    bad.info["walls"] = "z-:wall(e=1.5) z+:wall(e=1)"
+    with pytest.raises(ValueError, match=r"atoms.info\['walls'\].*restitution"):
+        EventDrivenDynamics(bad, 0.5, restitution=1.0)
+    bad.info["walls"] = "z-:thermal(T=2) z+:wall(e=1)"
+    bad.info["walls_rng"] = "00ff"
+    with pytest.raises(ValueError, match=r"atoms.info\['walls_rng'\]"):
+        EventDrivenDynamics(bad, 0.5, restitution=1.0)
+    del periodic.info["walls"], periodic.info["walls_rng"]
+    dyn = EventDrivenDynamics(periodic, 0.5, restitution=1.0, progress=False)
+    assert dyn.walls == (None,) * 6 and "walls" not in periodic.info
