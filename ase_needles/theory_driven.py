@@ -13,6 +13,10 @@ For smooth spheres the first Sonine correction is van Noije & Ernst's (Granular 
 57 (1998)): ``a2 = 16 (1 - e)(1 - 2 e^2) / (241 - 177 e + 30 e^2 (1 - e))``
 (``white_noise_a2``; re-derived, with the correction for kicks of finite size, in
 ``docs/driven.md``), and it raises the cooling rate by ``1 + 3 a2 / 16``.
+
+Homogeneous gases only: under shear (``EventDrivenDynamics(..., shear_rate=...)``) the
+viscous heating ``-a P_xy / n`` per particle adds to the driving's, and these balances do
+not hold (``docs/driven.md``, "Under shear").
 """
 
 import math
