@@ -4,10 +4,11 @@ ranges, for every particle model and collision law.
 The property of every trial: it either
 
 - is refused by ``EventDrivenDynamics`` with a ``ValueError`` (``InputTypeError`` for a
-  wrong type is one) whose message names a field the trial changed, quickly, before any
-  work (``atoms`` untouched, no trajectory file created); or
-- runs a bounded number of events (``run_until`` a time and a collision count) within a
-  bounded wall time, ending with every number finite, the total momentum conserved and
+  wrong type is one) whose message names a field the trial changed, before any work
+  (no engine built, ``atoms`` untouched, no trajectory file created); or
+- runs a bounded number of events (``run_until`` a time and a collision count, at most
+  ``trial_events``), ending with every number finite, the total momentum
+  conserved and
   the kinetic energy not grown (to round-off per collision), and a state that passes the
   scene validation again (no overlapping spheres, unit axes): what a resumed run starts
   from; or
@@ -16,39 +17,46 @@ The property of every trial: it either
 - stops with the documented inelastic-collapse ``RuntimeError`` (``e`` near 0), its
   state finite and its momentum conserved.
 
-Sized to about a minute by default (derandomised: the same trials every run, so CI is
-reproducible). ``ASE_NEEDLES_FUZZ=nightly`` runs twenty times as many trials from fresh
-random seeds (hypothesis prints the failing example and its seed);
+The bounds are on work (engines built, events processed), never on wall time, so that
+a loaded machine cannot fail a trial. Sized to about a minute by default (derandomised:
+the same trials every run, so CI is reproducible). ``ASE_NEEDLES_FUZZ=nightly`` runs
+twenty times as many trials from fresh random seeds (hypothesis prints the failing
+example and its seed);
 ``ASE_NEEDLES_FUZZ=<number>`` scales the default numbers of trials by it.
 """
 
 import math
 import os
-import signal
-import time
 import warnings
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, Phase, given, note, settings
 from hypothesis import strategies as st
-from numba.core import event as numba_event
 
+import ase_needles.engine as eng
 from ase_needles import EventDrivenDynamics, laws, needle_gas, scene_kind, sphere_gas
-from ase_needles.dynamics import LongSampleWarning
+from ase_needles.dynamics import EVENT_BUDGET, LONG_SAMPLE, LongSampleWarning
 from ase_needles.errors import InputTypeError
 
 _PROFILE = os.environ.get("ASE_NEEDLES_FUZZ", "ci")
 _SCALE = 20.0 if _PROFILE == "nightly" else float(_PROFILE) if _PROFILE != "ci" else 1.0
 
-#: collisions one trial may run (events besides collisions are bounded by the time)
+#: collisions one trial may run (events besides collisions: ``trial_events``)
 CAP = 300
-#: wall-time bounds of a refusal and of a run, seconds (numba compiled beforehand; the
-#: machine is shared, so these are generous against the milliseconds measured)
-REFUSE_SECONDS = 2.0
-RUN_SECONDS = 20.0
-#: a trial still running after this long is stopped (a hang fails instead of blocking)
-HANG_SECONDS = 120.0
+#: events (collisions, cell and wall crossings, horizons, re-predictions) per particle
+#: one trial's run may process: its work bound in place of a wall-clock limit, checked
+#: between event budgets (so a hang fails instead of blocking). A sample on course to
+#: take more than ``LONG_SAMPLE`` events per particle is warned of (``LongSampleWarning``,
+#: an error here) at the end of an event budget (``EVENT_BUDGET`` events), projected
+#: from the sample so far: twice that, plus one budget, is the most a trial may take
+#: (``trial_events``)
+TRIAL_EVENTS_PER_PARTICLE = 2 * LONG_SAMPLE
+
+
+def trial_events(n):
+    """The events a trial's run of ``n`` particles may process."""
+    return int(TRIAL_EVENTS_PER_PARTICLE * n + EVENT_BUDGET)
 EPS = np.finfo(float).eps
 
 
@@ -64,14 +72,15 @@ def fuzz_settings(examples):
                                            HealthCheck.filter_too_much])
 
 
-class TrialTimeout(Exception):
-    """A trial went over its wall-time bound (raised from a timer signal, which Python
-    handles between the engine's event budgets)."""
+class TrialRanAway(Exception):
+    """A trial's run went over its ``trial_events`` (raised between the engine's event
+    budgets)."""
 
 
 @pytest.fixture(autouse=True)
 def _compiled_loops():
-    """Compile every model and law before the trials are timed (a no-op once cached)."""
+    """Compile every model and law before the first trial (a no-op once cached), so that
+    no trial's example is the one that compiles."""
     if not _compiled_loops.done:
         for make, betas in ((lambda: needle_gas(8, side=3.5, seed=0), (-1.0, 0.5)),
                             (lambda: sphere_gas(8, 0.01, seed=0), (-1.0,)),
@@ -90,37 +99,65 @@ def _compiled_loops():
 _compiled_loops.done = False
 
 
-class _Timer:
-    """Times a block against ``seconds`` (checked on exit), and stops it with
-    ``TrialTimeout`` after ``HANG_SECONDS``."""
+def _events(engine):
+    return engine.counters()["events"]
 
-    def __init__(self, seconds):
-        self.seconds = seconds
+
+class _EventBound:
+    """Counts the events the engine of ``dyn`` processes inside the block and stops it
+    with ``TrialRanAway`` once they pass ``limit``: every call of an engine gets a
+    budget that ends at the limit (the dynamics' own budgets, ``EVENT_BUDGET``, are
+    unchanged below it, so its long-sample warning comes where it would). Patched on
+    the class, so an engine the dynamics rebuilds is bounded too (it carries the event
+    count on)."""
+
+    def __init__(self, dyn, limit):
+        self.dyn = dyn
+        self.limit = limit
+        self.used = 0
 
     def __enter__(self):
-        def expire(signum, frame):
-            raise TrialTimeout(f"trial still running after {HANG_SECONDS} s")
+        start = _events(self.dyn.engine)
+        self.original = original = eng.EventEngine.advance
+        bound = self
 
-        self.old = signal.signal(signal.SIGALRM, expire)
-        signal.setitimer(signal.ITIMER_REAL, HANG_SECONDS)
-        # numba compiling a specialisation the warm-up did not make (in a clean checkout)
-        # is not the trial's time: measured by numba's own compile events
-        self.compiling = numba_event.install_listener("numba:compile",
-                                                      numba_event.TimingListener())
-        self.compile_timer = self.compiling.__enter__()
-        self.start = time.perf_counter()
+        def advance(engine, time=math.inf, collisions=None, max_events=200_000):
+            bound.used = _events(engine) - start
+            left = bound.limit - bound.used
+            if left <= 0:
+                raise TrialRanAway(f"the run processed {bound.used} events, over the "
+                                   f"bound of {bound.limit}")
+            try:
+                return original(engine, time, collisions, min(max_events, left))
+            finally:
+                bound.used = _events(engine) - start
+
+        eng.EventEngine.advance = advance
         return self
 
     def __exit__(self, *exc):
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, self.old)
-        self.elapsed = time.perf_counter() - self.start
-        self.compiling.__exit__(None, None, None)
-        if self.compile_timer.done:
-            self.elapsed -= self.compile_timer.duration
-        if exc[0] is None or issubclass(exc[0], (ValueError, RuntimeError, Warning)):
-            assert self.elapsed < self.seconds, (
-                f"took {self.elapsed:.3g} s, over the bound of {self.seconds} s")
+        eng.EventEngine.advance = self.original
+        return False
+
+
+class _EngineBuilds:
+    """Counts the engines built inside the block (``EventEngine`` constructed)."""
+
+    def __enter__(self):
+        self.count = 0
+        self.cls = eng.EventEngine
+        counter = self
+
+        class Counted(self.cls):
+            def __init__(self, *args, **kwargs):
+                counter.count += 1
+                super().__init__(*args, **kwargs)
+
+        eng.EventEngine = Counted
+        return self
+
+    def __exit__(self, *exc):
+        eng.EventEngine = self.cls
         return False
 
 
@@ -366,7 +403,7 @@ def run_trial(atoms, params, changed, tmp_path):
     path = tmp_path / "fuzz.extxyz"
     if path.exists():
         path.unlink()
-    with _Timer(REFUSE_SECONDS):
+    with _EngineBuilds() as builds:
         try:
             dyn = EventDrivenDynamics(atoms, trajectory=path, progress=False, **params)
         except ValueError as err:
@@ -382,9 +419,11 @@ def run_trial(atoms, params, changed, tmp_path):
             f"the message names none of {sorted(names)}: {message}")
         if isinstance(refused, TypeError):
             assert isinstance(refused, InputTypeError), refused
+        assert builds.count == 0, "refused after building the engine (work done)"
         _unchanged(atoms, snap)
         assert not path.exists(), "a refused trial created its trajectory"
         return "refused"
+    assert builds.count == 1, builds.count  # the construction's one engine, nothing more
 
     p0, p_scale, e0 = _totals(atoms)
     e_tr0 = float(atoms.get_kinetic_energy())
@@ -396,7 +435,7 @@ def run_trial(atoms, params, changed, tmp_path):
         warnings.simplefilter("error", LongSampleWarning)  # (the later filter wins)
         state = (atoms.positions.copy(), dyn.get_time())
         try:
-            with _Timer(RUN_SECONDS):
+            with _EventBound(dyn, trial_events(len(atoms))):
                 dyn.run_until(t_end, collisions=c_end)
         except LongSampleWarning as w:
             # before the sample nothing has moved; inside it, the state reached is
@@ -523,13 +562,13 @@ def test_builders_build_valid_scenes_or_refuse(data):
     build = needle_gas if needles else sphere_gas
     n = args.pop("n")
     first = args.pop("density" if needles else "packing_fraction")
-    with _Timer(REFUSE_SECONDS * 5):
-        try:
-            atoms = build(n, first, seed=1, **args)
-        except ValueError as err:
-            message = str(err)
-            assert any(name in message for name in chosen), message
-            if isinstance(err, TypeError):
-                assert isinstance(err, InputTypeError)
-            return
+    # no clock: the builders' work is bounded by n (at most 30 here)
+    try:
+        atoms = build(n, first, seed=1, **args)
+    except ValueError as err:
+        message = str(err)
+        assert any(name in message for name in chosen), message
+        if isinstance(err, TypeError):
+            assert isinstance(err, InputTypeError)
+        return
     assert scene_kind(atoms) in ("needles", "spheres")

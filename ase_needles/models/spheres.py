@@ -456,10 +456,12 @@ def sphere_gas(n, packing_fraction, *, diameter=1.0, mass=1.0, temperature=1.0,
         raise ValueError(f"packing_fraction must be in (0, 0.45], got {packing_fraction}")
     rng = np.random.default_rng(seed)
     side = (n * math.pi * diameter * diameter * diameter / (6.0 * packing_fraction)) ** (1.0 / 3.0)
-    if not (0.0 < side < math.inf):
-        # diameter**3 underflows below 1e-108 and overflows above 1e102
+    if not (0.0 < side < math.inf and 6.0 * side**3 < math.inf):
+        # diameter**3 underflows below 1e-108 and overflows above 1e102, and the box's
+        # volume (6 side^3 in the packing's own packing fraction) a little above that
         raise ValueError(f"packing_fraction {packing_fraction!r} and diameter {diameter!r}: "
-                         f"the box side {side!r} is not a finite positive number")
+                         f"the box side {side!r} is not a finite positive number with a "
+                         "finite volume")
     if pbc.all():
         positions = place(n, side, diameter, rng) % side
     else:
