@@ -32,9 +32,9 @@ What the loop asks of a boundary (all compile-time dispatched here):
   ``virial`` the running sum ``sum r_ij (x) Delta p_i`` over collisions (``3 x 3``).
 
 What the shear adds (compile-time constants or no-ops for the other boundaries):
-``is_sheared``, ``shear_frame`` (the offset now, its whole turns and the image's
-velocity), ``add_virial`` and ``shift_clock`` (the offset carried across a
-synchronisation).
+``is_sheared`` (and ``sheared``, the same as an argument whose type numba prunes
+on), ``shear_frame`` (the offset now, its whole turns and the image's velocity),
+``add_virial`` and ``shift_clock`` (the offset carried across a synchronisation).
 
 A new boundary is a named tuple, its answers to the three functions above, and
 ``register``.
@@ -175,6 +175,18 @@ def is_sheared(boundary):
     """Whether ``boundary`` is Lees-Edwards: a compile-time constant (compiled only)."""
 
 
+def sheared(boundary):
+    """``boundary`` if it is Lees-Edwards, else ``None`` (compiled only).
+
+    For a compiled function's argument: numba drops a branch on ``arg is not None`` for
+    an argument typed ``None`` before it types the function (its dead-branch pruning),
+    and none on ``is_sheared(boundary)``, a call, whose branches it types and lowers
+    even where LLVM then removes them. ``engine.loop._predict`` takes it so: for every
+    other boundary the face scan across a Lees-Edwards face (one more copy of the pair
+    search, with four-number image shifts and so a second compilation of the model's
+    ``pair_time``) is not compiled at all (``docs/performance.md``, "Cold start")."""
+
+
 def shear_frame(boundary, bk, now):
     """``(offset, turns, image_velocity)`` at ``now``: the box offset reduced into
     ``[0, L_x)``, the whole ``L_x`` it has turned by (the unreduced offset is ``offset +
@@ -277,6 +289,19 @@ def _ov_deferred_shift(boundary, val, k):
 @overload(is_sheared, jit_options=_INLINE)
 def _ov_is_sheared(boundary):
     return _true if boundary_of_type(boundary).sheared else _false
+
+
+def _none(boundary):
+    return None
+
+
+def _same(boundary):
+    return boundary
+
+
+@overload(sheared, jit_options=_INLINE)
+def _ov_sheared(boundary):
+    return _same if boundary_of_type(boundary).sheared else _none
 
 
 @overload(shear_frame, jit_options=_INLINE)

@@ -29,6 +29,7 @@ from .boundaries import (
     is_sheared,
     neighbour_cell,
     shear_frame,
+    sheared,
     shift_clock,
 )
 from .cells import (
@@ -237,7 +238,7 @@ def _collide_sheared(p, bk, law, boundary, i, j, elastic, t):
 
 
 @njit(**JIT)
-def _predict(p, bk, boundary, i, now, direction, update_tree):
+def _predict(p, bk, boundary, i, now, direction, update_tree, shear):
     """A full prediction for ``i`` at ``now`` (``direction < 0``), or its cell crossing in
     ``direction`` (``cells.crossing``), in one compiled function.
 
@@ -265,6 +266,8 @@ def _predict(p, bk, boundary, i, now, direction, update_tree):
     loop with run-time bounds for both cost spheres 10% (``docs/performance.md``, "Cold
     start"). ``direction`` and ``update_tree`` are run-time values (``predict`` and
     ``cross`` pass them so): as constants numba would compile one copy for each.
+    ``shear`` is ``boundaries.sheared(boundary)``: ``None`` unless the boundary is
+    Lees-Edwards, so that numba drops the shear's branches before typing them.
 
     Walls (``boundary``, ``engine.boundaries``): a full prediction starts from the
     earliest wall contact (``hooks.wall_time``), stored as a ``WALL`` event with the
@@ -299,7 +302,7 @@ def _predict(p, bk, boundary, i, now, direction, update_tree):
             cy = c
         else:
             cz = c
-        if is_sheared(boundary):
+        if shear is not None:
             if k == 1 and ((step > 0 and c == 0) or (step < 0 and c == bk.ncell[1] - 1)):
                 slid, gain = _slide(p, bk, boundary, i, step, now)
                 if slid:
@@ -339,7 +342,7 @@ def _predict(p, bk, boundary, i, now, direction, update_tree):
                 else:
                     partner = -2 - face
                     kind = np.int64(EventKind.WALL)
-        if is_sheared(boundary):
+        if shear is not None:
             best, kind = _shear_cap(boundary, bk, cy, now, best, kind)
         if _prefetching(bk):
             prefetch_cells(p, bk, cx, cy, cz, (-1, -1, -1), (1, 1, 1))
@@ -353,7 +356,7 @@ def _predict(p, bk, boundary, i, now, direction, update_tree):
                 y, sy, y_in = neighbour_cell(boundary, 1, cy, dy, ny, bk.box[1])
                 if not y_in:
                     continue
-                if is_sheared(boundary) and sy != 0.0:
+                if shear is not None and sy != 0.0:
                     best, partner, kind, tally = _scan_face(
                         p, bk, boundary, i, cx, y, z, sy, sz, now, best, partner, kind,
                         tally)
@@ -404,14 +407,15 @@ def predict(p, bk, boundary, i, now, update_tree=True):
     """Full prediction for ``i`` at ``now``: its earliest collision with any particle in
     the 27 cells around it, and its cell crossing (``_predict``); the tree of events
     updated if ``update_tree``."""
-    _predict(p, bk, boundary, i, now, np.int64(-1), np.bool_(update_tree))
+    _predict(p, bk, boundary, i, now, np.int64(-1), np.bool_(update_tree),
+             sheared(boundary))
 
 
 @njit(**JIT, inline="always")
 def cross(p, bk, boundary, i, now):
     """Move ``i`` into the next cell and search only the layer of cells that the move
     brings into reach (``_predict``)."""
-    _predict(p, bk, boundary, i, now, bk.cross_dir[i], np.bool_(True))
+    _predict(p, bk, boundary, i, now, bk.cross_dir[i], np.bool_(True), sheared(boundary))
 
 
 @njit(**JIT)
