@@ -18,14 +18,16 @@ each model and law.
 Both wall time and CPU time of the child are printed: on a loaded machine wall time
 grows with the load, CPU time much less. ``--against TREE`` times another source tree
 (a checkout, ``git worktree add ../base <commit>``) in the same run, interleaved (A, B,
-A, B), for a before/after comparison.
+A, B), for a before/after comparison; ``--cold N`` repeats the cold runs (A, B, B, A, ...),
+each on a fresh copy, and prints their medians and every run.
 
 Run:  python benchmarks/bench_compile.py [--jobs main,needles,...] [--repeats 2]
-                                          [--against TREE]
+                                          [--cold 1] [--against TREE]
 """
 
 import argparse
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -80,26 +82,35 @@ def fresh_copy(tree, folder):
 
 
 def run_child(path, cache, job):
-    """``(wall, cpu)`` seconds of one child process running ``job``."""
+    """``(wall, cpu, cpu_all)`` seconds of one child process running ``job``: its wall
+    and CPU time to the first call of the engine, and the CPU time of the whole process
+    and of the processes it waited for (a background compilation, ``_background``)."""
     env = dict(os.environ, PYTHONPATH=path, NUMBA_CACHE_DIR=cache)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     out = subprocess.run([sys.executable, "-c", CHILD, os.path.join(cache, "out"), JOBS[job]],
                          env=env, check=True, capture_output=True, text=True,
                          cwd=path).stdout.split()
-    return float(out[-2]), float(out[-1])
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu_all = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return float(out[-2]), float(out[-1]), cpu_all
 
 
-def measure(trees, job, repeats):
-    """Cold and warm ``(wall, cpu)`` of ``job`` for every tree, interleaved."""
-    result = {t: {"cold": [], "warm": []} for t in trees}
+def measure(trees, job, repeats, cold=1):
+    """Cold and warm ``(wall, cpu, cpu_all)`` of ``job`` for every tree, interleaved:
+    ``cold`` cold runs of each (each on a fresh copy, in turn, the order reversed every
+    other round), then ``repeats`` warm runs of each on the last copy."""
+    result = {t: {"cold": [], "warm": [], "load": []} for t in trees}
     with tempfile.TemporaryDirectory() as tmp:
         places = {}
-        for k, tree in enumerate(trees):
-            src = fresh_copy(tree, os.path.join(tmp, f"src{k}"))
-            cache = os.path.join(tmp, f"cache{k}")
-            os.makedirs(cache)
-            places[tree] = (src, cache)
-        for tree in trees:  # cold: once each, in turn
-            result[tree]["cold"].append(run_child(*places[tree], job))
+        for r in range(cold):
+            for tree in (trees if r % 2 == 0 else trees[::-1]):
+                k = trees.index(tree)
+                src = fresh_copy(tree, os.path.join(tmp, f"src{k}-{r}"))
+                cache = os.path.join(tmp, f"cache{k}-{r}")
+                os.makedirs(cache)
+                places[tree] = (src, cache)
+                result[tree]["load"].append(os.getloadavg()[0])
+                result[tree]["cold"].append(run_child(src, cache, job))
         for _ in range(repeats):
             for tree in trees:
                 result[tree]["warm"].append(run_child(*places[tree], job))
@@ -110,25 +121,31 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--jobs", default="main,needles,needles-rough,spheres,spinning-spheres")
     parser.add_argument("--repeats", type=int, default=2, help="warm runs per job and tree")
+    parser.add_argument("--cold", type=int, default=1, help="cold runs per job and tree")
     parser.add_argument("--against", help="another source tree, timed interleaved")
     parser.add_argument("--tree", default=TREE, help="the tree to time (default: this one)")
     args = parser.parse_args(argv)
     trees = [os.path.abspath(args.tree)]
     if args.against:
         trees.insert(0, os.path.abspath(args.against))
-    print(f"{'job':18s} {'tree':28s} {'cold wall':>9s} {'cold cpu':>9s} "
-          f"{'warm wall':>9s} {'warm cpu':>9s}")
+    print(f"{'job':18s} {'tree':28s} {'cold wall':>9s} {'cold cpu':>9s} {'cpu all':>8s} "
+          f"{'warm wall':>9s} {'warm cpu':>9s}  load")
     for job in args.jobs.split(","):
-        res = measure(trees, job, args.repeats)
+        res = measure(trees, job, args.repeats, args.cold)
         for tree in trees:
-            (cw, cc), = res[tree]["cold"]
-            ww = statistics.median(w for w, _ in res[tree]["warm"])
-            wc = statistics.median(c for _, c in res[tree]["warm"])
-            print(f"{job:18s} {tree[-28:]:28s} {cw:8.1f}s {cc:8.1f}s {ww:8.2f}s {wc:8.2f}s",
-                  flush=True)
-    print("cold: first run of a fresh copy of the sources; warm: median of "
+            cw, cc, ca = (statistics.median(x[k] for x in res[tree]["cold"]) for k in range(3))
+            ww = statistics.median(w for w, _, _ in res[tree]["warm"])
+            wc = statistics.median(c for _, c, _ in res[tree]["warm"])
+            print(f"{job:18s} {tree[-28:]:28s} {cw:8.1f}s {cc:8.1f}s {ca:7.1f}s {ww:8.2f}s "
+                  f"{wc:8.2f}s  {statistics.median(res[tree]['load']):.1f}", flush=True)
+            if args.cold > 1:
+                print(f"{'':18s} {'cold runs, wall/cpu:':28s} " + ", ".join(
+                    f"{w:.1f}/{c:.1f}" for w, c, _ in res[tree]["cold"]), flush=True)
+    print(f"cold: median of {args.cold} first runs of a fresh copy of the sources; warm: median of "
           f"{args.repeats} later runs; wall and CPU seconds of the child to its first "
-          "call of the engine")
+          "call of the engine; cpu all: the child's whole CPU time with the processes it "
+          "waited for (a background compilation); load: the load average before the cold "
+          "run")
 
 
 if __name__ == "__main__":
