@@ -20,7 +20,8 @@ locator steps aside and numba's user-wide cache is used as before. With
 same way: ``benchmarks/bench_compile.py`` points it at an empty folder for a cold start.
 
 The locator is installed when numba is imported (``_hooks.after_import``), so
-``import ase_needles`` does not import numba itself.
+``import ase_needles`` does not import numba itself; with it ``_codegen``'s late linking
+of large callees, which changes how a library is put together, not what it computes.
 """
 
 import functools
@@ -120,6 +121,10 @@ def _install_locator():
         def get_cache_path(self):
             return self._cache_path
 
+        def ensure_cache_path(self):
+            super().ensure_cache_path()
+            _LOCKED.add(self._cache_path)
+
         def get_source_stamp(self):
             return source_stamp() + self._own
 
@@ -138,6 +143,54 @@ def _install_locator():
             return self
 
     impl._locator_classes.insert(0, PackageSourcesLocator)
+    _lock_saves(caching.IndexDataCacheFile)
+    # and the late linking of the large compiled callees (``_codegen``)
+    from . import _codegen
+
+    _codegen.install()
+
+
+#: the cache folders of the package's functions, whose saves are locked
+_LOCKED = set()
+#: the lock file in each, next to numba's index and data files
+LOCK_NAME = "ase_needles.lock"
+
+
+def _lock_saves(cache_file):
+    """Make numba's save of a cache entry (``IndexDataCacheFile.save``: read the index,
+    add the entry and its data file's number, write both) exclusive between processes
+    for the package's cache folders, with a POSIX file lock.
+
+    numba writes each file atomically but does not lock the read-modify-write of the
+    index: two processes saving two types of one function at once could both number
+    their data file 1, and the index would name one type's code for the other
+    (``engine.background`` compiles in a second process). Where ``fcntl`` is missing saves
+    stay as numba has them, and ``locks_saves()`` is ``False``."""
+    try:
+        import fcntl
+    except ImportError:
+        return
+    if getattr(cache_file.save, "_ase_needles", False):
+        return
+    save = cache_file.save
+
+    def locked_save(self, key, data):
+        if self._cache_path not in _LOCKED:
+            return save(self, key, data)
+        with open(os.path.join(self._cache_path, LOCK_NAME), "a") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file is closed
+            return save(self, key, data)
+
+    locked_save._ase_needles = True
+    cache_file.save = locked_save
+
+
+def locks_saves():
+    """Whether the package's cache saves are locked between processes (``_lock_saves``);
+    imports numba."""
+    from numba.core import caching
+
+    return getattr(caching.IndexDataCacheFile.save, "_ase_needles", False)
 
 
 def configure():
