@@ -20,6 +20,7 @@ cannot). ``ASE_NEEDLES_BACKGROUND_COMPILE=0`` turns it off, ``=1`` starts the ch
 whatever the load.
 """
 
+import atexit
 import os
 import pickle
 import subprocess
@@ -98,6 +99,16 @@ def wait(dispatcher):
     child = _CHILDREN.pop(dispatcher, None)
     if child is not None:
         child.wait()
+
+
+@atexit.register
+def _stop_children():
+    """At exit, stop the children still compiling (for an ``advance`` never called): a
+    child stopped mid-save leaves at worst an index entry without its data file, which
+    numba reads as not cached."""
+    for child in _CHILDREN.values():
+        if child.poll() is None:
+            child.terminate()
 
 
 def _child():
