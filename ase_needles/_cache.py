@@ -162,10 +162,10 @@ def _lock_saves(cache_file):
     for the package's cache folders, with a POSIX file lock.
 
     numba writes each file atomically but does not lock the read-modify-write of the
-    index: two processes saving two types of one function at once could both number
-    their data file 1, and the index would name one type's code for the other
-    (``engine.background`` compiles in a second process). Where ``fcntl`` is missing saves
-    stay as numba has them, and ``locks_saves()`` is ``False``."""
+    index: two processes saving two types of one function at once (two test workers,
+    two Dask workers, two runs started together on a fresh install) could both number
+    their data file 1, and the index would then name one type's code for the other.
+    Where ``fcntl`` is missing saves stay as numba has them."""
     try:
         import fcntl
     except ImportError:
@@ -183,14 +183,6 @@ def _lock_saves(cache_file):
 
     locked_save._ase_needles = True
     cache_file.save = locked_save
-
-
-def locks_saves():
-    """Whether the package's cache saves are locked between processes (``_lock_saves``);
-    imports numba."""
-    from numba.core import caching
-
-    return getattr(caching.IndexDataCacheFile.save, "_ase_needles", False)
 
 
 def configure():

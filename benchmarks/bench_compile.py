@@ -84,7 +84,7 @@ def fresh_copy(tree, folder):
 def run_child(path, cache, job):
     """``(wall, cpu, cpu_all)`` seconds of one child process running ``job``: its wall
     and CPU time to the first call of the engine, and the CPU time of the whole process
-    and of the processes it waited for (a background compilation, ``_background``)."""
+    and of the processes it waited for (a compilation in a second process, were there one)."""
     env = dict(os.environ, PYTHONPATH=path, NUMBA_CACHE_DIR=cache)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     out = subprocess.run([sys.executable, "-c", CHILD, os.path.join(cache, "out"), JOBS[job]],
@@ -144,7 +144,7 @@ def main(argv=None):
     print(f"cold: median of {args.cold} first runs of a fresh copy of the sources; warm: median of "
           f"{args.repeats} later runs; wall and CPU seconds of the child to its first "
           "call of the engine; cpu all: the child's whole CPU time with the processes it "
-          "waited for (a background compilation); load: the load average before the cold "
+          "waited for; load: the load average before the cold "
           "run")
 
 

@@ -3,7 +3,6 @@ the MDAnalysis reader's registration, ``python -m ase_needles``, and numba's cac
 following source edits (``ase_needles/_cache.py``)."""
 
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -147,30 +146,3 @@ def test_numba_cache_follows_an_edit_in_another_file(tmp_path):
     edited = run_python(CONTACT, cwd=tmp_path)
     assert edited[1:] == [pytest.approx(7.0 / (2.0**0.5 + 4.0), rel=1e-15), 0]
     assert run_python(CONTACT, cwd=tmp_path)[1:] == [edited[1], 1]
-
-
-BACKGROUND = (
-    "import json\n"
-    "from ase_needles.engine import background\n"
-    "from ase_needles.models import sphere_kernels as sk\n"
-    "args = ((2.0, 0.0, 0.0), (-1.0, 0.0, 0.0), 1.0, 0.0, 10.0)\n"
-    "background.start(sk.contact_time, args)\n"
-    "started = sk.contact_time in background._CHILDREN\n"
-    "background.wait(sk.contact_time)\n"
-    "tau = sk.contact_time(*args)\n"
-    "hits = sum(sk.contact_time.stats.cache_hits.values())\n"
-    "print(json.dumps([started, tau, hits]))")
-
-
-@pytest.mark.slow
-def test_background_compilation_fills_the_cache(tmp_path):
-    """``engine.background`` compiles in a child process into the package's cache (a
-    fresh copy, so the cache starts empty): this process then loads the child's code
-    (one cache hit, no compilation of its own) and gets the contact time of the test
-    above (``tau = 1``); with the code cached, no child is started."""
-    shutil.copytree(PACKAGE, tmp_path / "ase_needles",
-                    ignore=shutil.ignore_patterns("__pycache__"))
-    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
-    env["ASE_NEEDLES_BACKGROUND_COMPILE"] = "1"
-    assert run_python(BACKGROUND, cwd=tmp_path, env=env) == [True, 1.0, 1]
-    assert run_python(BACKGROUND, cwd=tmp_path, env=env) == [False, 1.0, 1]

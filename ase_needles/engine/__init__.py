@@ -24,7 +24,7 @@ and of the likely next event are issued ahead (``vec.prefetch``).
 
 import numpy as np
 
-from . import background, boundaries
+from . import boundaries
 from .boundaries import OPEN, LeesEdwards, Periodic
 from .loop import advance, collision_time, initialise, search_horizon, synchronise
 from .state import COUNTERS, SETTINGS, Book, EventKind, PairStatus, Status, carve
@@ -224,9 +224,6 @@ class EventEngine:
         self.book.counters[0]["collisions"] = collisions
         self.particles.tref[:] = 0.0
         self.clock = float(time)
-        # on a cold cache a second process compiles the loop meanwhile (``engine.background``)
-        background.start(advance, (self.particles, self.book, self.law, self.driving,
-                                   self.boundary, 0.0, 0, 0))
         initialise(self.particles, self.book, self.boundary)
 
     @property
@@ -269,7 +266,6 @@ class EventEngine:
         synchronised; call again.
         """
         stop = np.iinfo(np.int64).max if collisions is None else int(collisions)
-        background.wait(advance)
         status = Status(advance(self.particles, self.book, self.law, self.driving,
                                 self.boundary,
                                 time - self.clock, stop, max_events))
