@@ -95,13 +95,17 @@ def test_version_from_the_command_line():
 
 
 def test_compiled_sources_import_no_other_package_module():
-    """What ``_cache.COMPILED`` leaves out of the stamp cannot reach compiled code."""
-    allowed = {"ase_needles", "ase_needles._cache", "ase_needles._hooks"}
+    """What ``_cache.COMPILED`` leaves out of the stamp cannot reach compiled code (the
+    cache's own modules aside: ``_codegen`` changes how numba links a library, not
+    what it computes)."""
+    machinery = {"ase_needles", "ase_needles._cache", "ase_needles._hooks",
+                 "ase_needles._codegen"}
+    allowed = set(machinery)
     for path in _cache.compiled_sources():
         rel = Path(path).relative_to(PACKAGE).with_suffix("")
         parts = [p for p in rel.parts if p != "__init__"]
         allowed.add(".".join(["ase_needles", *parts]))
-    modules = sorted(allowed - {"ase_needles", "ase_needles._cache", "ase_needles._hooks"})
+    modules = sorted(allowed - machinery)
     loaded = run_python(
         "import sys, json, importlib\n"
         f"for m in {modules!r}: importlib.import_module(m)\n"
