@@ -54,19 +54,27 @@ def _kernels(x):
 
 @njit(**JIT, inline="always")
 def sincos(x):
-    """``(sin x, cos x)``."""
+    """``(sin x, cos x)``.
+
+    Without a branch on the angle below ``_LARGE``: whether it needs reducing and its
+    quadrant are selects, not jumps. The angles of a needle search (``|w| tau``, from a
+    few hundredths to a few radians) fall on either side of ``pi/4`` and in any quadrant
+    at random, and the branches of the form with jumps were mispredicted about half the
+    time (``docs/performance.md``, "Needles per collision"). The values are those of the
+    form with jumps, bit for bit: the same reduction, kernels and signs, only selected.
+    """
     if not abs(x) < _LARGE:
         return math.sin(x), math.cos(x)  # also NaN and infinities
-    if abs(x) <= 0.7853981633974483:
-        return _kernels(x)
+    small = abs(x) <= 0.7853981633974483
     fn = math.floor(x * _INV_PIO2 + 0.5)
-    r = ((x - fn * _PIO2_1) - fn * _PIO2_2) - fn * _PIO2_3
+    reduced = ((x - fn * _PIO2_1) - fn * _PIO2_2) - fn * _PIO2_3
+    r = x if small else reduced
+    q = 0 if small else int(fn) & 3
     s, c = _kernels(r)
-    q = int(fn) & 3
-    if q == 0:
-        return s, c
-    if q == 1:
-        return c, -s
-    if q == 2:
-        return -s, -c
-    return -c, s
+    # quadrant q: (s, c), (c, -s), (-s, -c), (-c, s)
+    odd = (q & 1) != 0
+    a = c if odd else s
+    b = s if odd else c
+    sa = -a if (q & 2) != 0 else a
+    sb = -b if ((q + 1) & 2) != 0 else b
+    return sa, sb

@@ -216,9 +216,10 @@ class EventEngine:
             scan_n=np.zeros(1, np.int64),
             scan_idx=np.zeros(scan, np.int64),
             scan_order=np.zeros(scan, np.int64),
-            # columns: image shift (3), bound, end, partner's axis (3), start, and the
-            # image's velocity across a Lees-Edwards face
-            scan_val=np.zeros((scan, 10)),
+            # columns (models.needles._defer): relative position (3), bound, end,
+            # partner's axis (3), start, relative velocity (3), partner's angular
+            # velocity (3) and length
+            scan_val=np.zeros((scan, 16)),
             **a,
         )
         self.book.counters[0]["collisions"] = collisions

@@ -25,14 +25,13 @@ from types import SimpleNamespace
 import numpy as np
 from numba import njit
 
-from ..engine.boundaries import OPEN, THERMAL, deferred_shift, flux_speed, gaussian
+from ..engine.boundaries import OPEN, THERMAL, flux_speed, gaussian
 from ..engine.state import (
     EventKind,
     PairStatus,
     carve,
     minimum_image,
     relative,
-    store_image_velocity,
 )
 from ..laws import normal_restitution, tangential_restitution
 from ..vec import JIT, axpy, cross, dot, norm, row, scale, store, sub
@@ -107,7 +106,8 @@ def _pair_time(p, bk, i, j, shift, now, horizon):
         bound = nk.first_step(r, v, ui, wi, uj, wj, p.length[i], p.length[j], lo,
                               st.ca_switch)
         if bound < hi:
-            _defer(bk, j, shift, lo, bound, hi, uj)  # searched by finish_scan, earliest first
+            # searched by finish_scan, earliest first
+            _defer(bk, j, r, v, lo, bound, hi, uj, wj, p.length[j])
         return np.inf, PairStatus.REJECTED
     # the pair that has just collided: its contact may persist, so the windows only
     # bound the search after the separation test
@@ -135,38 +135,50 @@ def _pair_time(p, bk, i, j, shift, now, horizon):
 
 
 @njit(**JIT, inline="always")
-def _defer(bk, j, shift, lo, bound, hi, uj):
-    """Keep a needle pair for ``finish_scan``: partner, image shift, the search window
-    ``[lo, hi)`` relative to now, the time before which it cannot touch (``bound``), and
-    the partner's axis now."""
+def _defer(bk, j, r, v, lo, bound, hi, uj, wj, length_j):
+    """Keep a needle pair for ``finish_scan``: partner, the search window ``[lo, hi)``
+    relative to now, the time before which it cannot touch (``bound``), and what the
+    search reads of the pair now: the relative position and velocity (of the partner's
+    image, as ``relative`` gave them), the partner's axis, angular velocity and length.
+
+    Kept rather than read again from the particle state, so that ``_search_deferred``
+    is called with the scratch arrays and ``i``'s own state only: numba passes every
+    array argument as 7-9 words on the stack, and the particle state alone was 64 of
+    the words pushed per prediction (``docs/performance.md``, "Needles per collision")."""
     k = bk.scan_n[0]
     bk.scan_n[0] = k + 1
     bk.scan_idx[k] = j
     bk.scan_order[k] = k
     val = bk.scan_val
-    val[k, 0] = shift[0]
-    val[k, 1] = shift[1]
-    val[k, 2] = shift[2]
+    val[k, 0] = r[0]
+    val[k, 1] = r[1]
+    val[k, 2] = r[2]
     val[k, 3] = bound
     val[k, 4] = hi
     val[k, 5] = uj[0]
     val[k, 6] = uj[1]
     val[k, 7] = uj[2]
     val[k, 8] = lo
-    store_image_velocity(val, k, shift)
+    val[k, 9] = v[0]
+    val[k, 10] = v[1]
+    val[k, 11] = v[2]
+    val[k, 12] = wj[0]
+    val[k, 13] = wj[1]
+    val[k, 14] = wj[2]
+    val[k, 15] = length_j
 
 
 def _finish_scan(p, bk, boundary, i, now, best, partner, kind, tally):
     if bk.scan_n[0] == 0:
         return best, partner, kind, tally
-    # a call with only the arrays it reads: numba passes every array of ``p`` and ``bk``
-    # on the stack, and this hook's call with all of them cost 4% of a needle scene
-    return _search_deferred(p, boundary, bk.scan_n, bk.scan_order, bk.scan_val,
-                            bk.scan_idx, bk.settings, i, now, best, partner, kind, tally)
+    # a call with the scratch arrays and i's own state only (``_defer``)
+    return _search_deferred(bk.scan_n, bk.scan_order, bk.scan_val, bk.scan_idx,
+                            bk.settings, row(p.axis, i), row(p.angular_velocity, i),
+                            p.length[i], now, best, partner, kind, tally)
 
 
 @njit(**JIT)
-def _search_deferred(p, boundary, scan_n, order, val, scan_idx, settings, i, now, best,
+def _search_deferred(scan_n, order, val, scan_idx, settings, ui, wi, length_i, now, best,
                      partner, kind, tally):
     """Search the pairs that ``_pair_time`` kept for the end of the scan (``_defer``),
     earliest possible contact first; the updated ``(best, partner, kind, tally)``."""
@@ -182,8 +194,6 @@ def _search_deferred(p, boundary, scan_n, order, val, scan_idx, settings, i, now
             order[b + 1] = order[b]
             b -= 1
         order[b + 1] = k
-    ui = row(p.axis, i)
-    wi = row(p.angular_velocity, i)
     st = settings[0]
     graze = st.graze
     ca_steps = st.ca_steps
@@ -194,11 +204,10 @@ def _search_deferred(p, boundary, scan_n, order, val, scan_idx, settings, i, now
         k = order[q]
         if not now + val[k, 3] < best:
             break  # this and every later pair cannot touch before the time found
-        j = scan_idx[k]
-        r, v, _ = relative(p, i, j, deferred_shift(boundary, val, k), now)
         tau, status = nk.search_contact(
-            r, v, ui, wi, (val[k, 5], val[k, 6], val[k, 7]), row(p.angular_velocity, j),
-            p.length[i], p.length[j], val[k, 8], min(val[k, 4], best - now), graze,
+            (val[k, 0], val[k, 1], val[k, 2]), (val[k, 9], val[k, 10], val[k, 11]), ui,
+            wi, (val[k, 5], val[k, 6], val[k, 7]), (val[k, 12], val[k, 13], val[k, 14]),
+            length_i, val[k, 15], val[k, 8], min(val[k, 4], best - now), graze,
             ca_steps, ca_switch)
         searches += 1
         t = now + tau
@@ -211,7 +220,7 @@ def _search_deferred(p, boundary, scan_n, order, val, scan_idx, settings, i, now
                 partner = -1
                 kind = EventKind.RECHECK
             else:
-                partner = j
+                partner = scan_idx[k]
                 kind = EventKind.COLLISION
     return best, partner, kind, (tally[0], tally[1] + searches, tally[2] + undecided)
 
