@@ -218,8 +218,8 @@ class EventEngine:
             scan_order=np.zeros(scan, np.int64),
             # columns (models.needles._defer): relative position (3), bound, end,
             # partner's axis (3), start, relative velocity (3), partner's angular
-            # velocity (3) and length
-            scan_val=np.zeros((scan, 16)),
+            # velocity (3) and length, whether the bound is a step taken
+            scan_val=np.zeros((scan, 17)),
             **a,
         )
         self.book.counters[0]["collisions"] = collisions

@@ -69,9 +69,12 @@ def line_normal(u1, u2):
     ~0.1 rad, leaving it off perpendicular to the rods: the contact function's roots
     move by ~0.1 L and an elastic collision no longer conserves energy.
     """
-    if dot(u1, u2) >= 0.0:
-        return cross(u1, sub(u2, u1))
-    return cross(u1, add(u2, u1))
+    # a select, not a jump: the sign of u1 . u2 is random from pair to pair
+    same = dot(u1, u2) >= 0.0
+    d = sub(u2, u1)
+    e = add(u2, u1)
+    return cross(u1, (d[0] if same else e[0], d[1] if same else e[1],
+                      d[2] if same else e[2]))
 
 
 @njit(**JIT)
@@ -149,9 +152,13 @@ def segment_distance(r12, u1, u2, half1, half2):
     s = (b * f - c) / denom if denom > 1e-14 else 0.0
     s = min(max(s, -half1), half1)
     t = f + s * b
-    if t < -half2 or t > half2:
-        t = min(max(t, -half2), half2)
-        s = min(max(t * b - c, -half1), half1)
+    # the clamp to rod 2 and the point of rod 1 nearest it, computed always and
+    # selected (the same values as the form with a jump, which was mispredicted)
+    outside = (t < -half2) | (t > half2)
+    t_clamped = min(max(t, -half2), half2)
+    s_clamped = min(max(t_clamped * b - c, -half1), half1)
+    s = s_clamped if outside else s
+    t = t_clamped if outside else t
     return norm(sub(axpy(s, u1, r12), scale(t, u2)))
 
 
@@ -368,7 +375,10 @@ def contact_time(r, v, u1, om1, u2, om2, length1, length2, tau_start, tau_end, g
 @njit(**JIT)
 def first_step(r, v, u1, om1, u2, om2, length1, length2, lo, ca_switch=CA_SWITCH):
     """Where ``search_contact`` started at ``lo`` takes its first step to: no contact
-    comes before it. ``inf`` if the pair does not move relative to itself.
+    comes before it. ``inf`` if the pair does not move relative to itself. Also whether
+    it is a step of conservative advancement (the rods farther apart than the switch
+    distance), after which the search may resume there (``search_contact``'s ``start``)
+    instead of taking the same step again.
 
     The engine takes this step for every pair before it searches any (it costs one
     evaluation of the rods' distance), and then searches the pairs in the order of it,
@@ -379,7 +389,7 @@ def first_step(r, v, u1, om1, u2, om2, length1, length2, lo, ca_switch=CA_SWITCH
     w2 = norm(om2)
     vmax = norm(v) + 0.5 * (length1 * w1 + length2 * w2)
     if vmax == 0.0:
-        return np.inf
+        return np.inf, False
     near = ca_switch * 0.5 * (length1 + length2)
     if lo == 0.0:
         # most pairs that get here overlap now: the axes are at hand, no trigonometry
@@ -390,20 +400,23 @@ def first_step(r, v, u1, om1, u2, om2, length1, length2, lo, ca_switch=CA_SWITCH
         a, b, _, _ = _axes_at(lo, u1, p1, w1, u2, p2, w2)
         gap = segment_distance(axpy(lo, v, r), a, b, 0.5 * length1, 0.5 * length2)
     if gap <= near:
-        return lo
+        return lo, False
     # as in search_contact: half the switch distance kept in hand
-    return lo + (gap - 0.5 * near) / vmax
+    return lo + (gap - 0.5 * near) / vmax, True
 
 
 @njit(**JIT)
 def search_contact(r, v, u1, om1, u2, om2, length1, length2, lo, hi, graze,
-                   ca_steps=CA_STEPS, ca_switch=CA_SWITCH):
+                   ca_steps=CA_STEPS, ca_switch=CA_SWITCH, start=-np.inf):
     """``contact_time`` inside a window ``[lo, hi)`` that already lies within the
     bounding-sphere window and the planes-of-rotation window (``window``,
     ``plane_window``): the engine has both at hand when it gets here, and computing them
     again cost two square roots and four divisions per search.
 
-    Arguments and results as for ``contact_time``.
+    Arguments and results as for ``contact_time``; ``start``, if later than ``lo``, is
+    where conservative advancement from ``lo`` has already got to (``first_step``'s
+    step, with ``ca_steps`` counting the steps still to take): the search goes on from
+    there exactly as it would have after taking that step itself.
     """
     if not lo < hi:
         return np.inf, 0
@@ -423,7 +436,9 @@ def search_contact(r, v, u1, om1, u2, om2, length1, length2, lo, hi, graze,
     if vmax == 0.0:
         return np.inf, 0  # neither moves relative to the other: nothing ever changes
     near = ca_switch * reach
-    t = lo
+    t = max(lo, start)
+    if t >= hi:
+        return np.inf, 0
     for _ in range(ca_steps):
         a, b, _, _ = _axes_at(t, u1, p1, w1, u2, p2, w2)
         gap = segment_distance(axpy(t, v, r), a, b, 0.5 * length1, 0.5 * length2)

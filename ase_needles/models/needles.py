@@ -103,11 +103,11 @@ def _pair_time(p, bk, i, j, shift, now, horizon):
             return np.inf, PairStatus.REJECTED
         uj = nk.rotate_axis(row(p.axis, j), wj, dtj)
         lo = max(lo, 0.0)
-        bound = nk.first_step(r, v, ui, wi, uj, wj, p.length[i], p.length[j], lo,
-                              st.ca_switch)
+        bound, stepped = nk.first_step(r, v, ui, wi, uj, wj, p.length[i], p.length[j],
+                                       lo, st.ca_switch)
         if bound < hi:
             # searched by finish_scan, earliest first
-            _defer(bk, j, r, v, lo, bound, hi, uj, wj, p.length[j])
+            _defer(bk, j, r, v, lo, bound, stepped, hi, uj, wj, p.length[j])
         return np.inf, PairStatus.REJECTED
     # the pair that has just collided: its contact may persist, so the windows only
     # bound the search after the separation test
@@ -135,11 +135,12 @@ def _pair_time(p, bk, i, j, shift, now, horizon):
 
 
 @njit(**JIT, inline="always")
-def _defer(bk, j, r, v, lo, bound, hi, uj, wj, length_j):
+def _defer(bk, j, r, v, lo, bound, stepped, hi, uj, wj, length_j):
     """Keep a needle pair for ``finish_scan``: partner, the search window ``[lo, hi)``
-    relative to now, the time before which it cannot touch (``bound``), and what the
-    search reads of the pair now: the relative position and velocity (of the partner's
-    image, as ``relative`` gave them), the partner's axis, angular velocity and length.
+    relative to now, the time before which it cannot touch (``bound``) and whether it is
+    the search's first step already taken (``first_step``), and what the search reads of
+    the pair now: the relative position and velocity (of the partner's image, as
+    ``relative`` gave them), the partner's axis, angular velocity and length.
 
     Kept rather than read again from the particle state, so that ``_search_deferred``
     is called with the scratch arrays and ``i``'s own state only: numba passes every
@@ -166,6 +167,7 @@ def _defer(bk, j, r, v, lo, bound, hi, uj, wj, length_j):
     val[k, 13] = wj[1]
     val[k, 14] = wj[2]
     val[k, 15] = length_j
+    val[k, 16] = 1.0 if stepped else 0.0
 
 
 def _finish_scan(p, bk, boundary, i, now, best, partner, kind, tally):
@@ -204,11 +206,15 @@ def _search_deferred(scan_n, order, val, scan_idx, settings, ui, wi, length_i, n
         k = order[q]
         if not now + val[k, 3] < best:
             break  # this and every later pair cannot touch before the time found
+        # resume after the step of conservative advancement that first_step took (one
+        # evaluation of the rods' distance of the ~11 a search makes); where it took
+        # none, the rods are within the switch distance and the search on f starts
+        stepped = val[k, 16] != 0.0 and ca_steps > 0
         tau, status = nk.search_contact(
             (val[k, 0], val[k, 1], val[k, 2]), (val[k, 9], val[k, 10], val[k, 11]), ui,
             wi, (val[k, 5], val[k, 6], val[k, 7]), (val[k, 12], val[k, 13], val[k, 14]),
             length_i, val[k, 15], val[k, 8], min(val[k, 4], best - now), graze,
-            ca_steps, ca_switch)
+            ca_steps - 1 if stepped else 0, ca_switch, val[k, 3] if stepped else -np.inf)
         searches += 1
         t = now + tau
         if status == 1:
