@@ -57,11 +57,12 @@ def sincos(x):
     """``(sin x, cos x)``.
 
     Without a branch on the angle below ``_LARGE``: whether it needs reducing and its
-    quadrant are selects, not jumps. The angles of a needle search (``|w| tau``, from a
-    few hundredths to a few radians) fall on either side of ``pi/4`` and in any quadrant
-    at random, and the branches of the form with jumps were mispredicted about half the
-    time (``docs/performance.md``, "Needles per collision"). The values are those of the
-    form with jumps, bit for bit: the same reduction, kernels and signs, only selected.
+    quadrant are selects, not jumps. The angles of the needle searches (``|w| tau``, from
+    a few hundredths to a few radians) fall on either side of ``pi/4`` and in any
+    quadrant from one search to the next (with the call of the deferred searches made
+    lighter, +2% on needles in a paired A/B: ``docs/performance.md``, "Needles per
+    collision"). The values are those of the form with jumps, bit for bit: the same
+    reduction, kernels and signs, only selected.
     """
     if not abs(x) < _LARGE:
         return math.sin(x), math.cos(x)  # also NaN and infinities

@@ -69,7 +69,7 @@ def line_normal(u1, u2):
     ~0.1 rad, leaving it off perpendicular to the rods: the contact function's roots
     move by ~0.1 L and an elastic collision no longer conserves energy.
     """
-    # a select, not a jump: the sign of u1 . u2 is random from pair to pair
+    # a select, not a jump: the sign of u1 . u2 changes from pair to pair
     same = dot(u1, u2) >= 0.0
     d = sub(u2, u1)
     e = add(u2, u1)
@@ -153,7 +153,8 @@ def segment_distance(r12, u1, u2, half1, half2):
     s = min(max(s, -half1), half1)
     t = f + s * b
     # the clamp to rod 2 and the point of rod 1 nearest it, computed always and
-    # selected (the same values as the form with a jump, which was mispredicted)
+    # selected: the same values as the form with a jump, whose branch changes from one
+    # call of conservative advancement to the next in 14% of the calls (docs/performance.md)
     outside = (t < -half2) | (t > half2)
     t_clamped = min(max(t, -half2), half2)
     s_clamped = min(max(t_clamped * b - c, -half1), half1)
