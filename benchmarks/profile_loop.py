@@ -48,15 +48,18 @@ def child(args, out):
     atoms = ase_needles.needle_gas(args.n, density=0.72, seed=1)
     dyn = ase_needles.EventDrivenDynamics(atoms, 1.0, restitution=0.8, progress=False)
     dyn.run_until(collisions_per_particle=0.5)
-    symbols, seen = {}, set()
+    # a function linked into several libraries has a copy of its machine code in each:
+    # every map entry is named after its library, so that a sample is read against
+    # the object code it ran in
+    symbols, tags = {}, {}
 
     def walk(lib):
-        if id(lib) in seen:
+        if id(lib) in tags:
             return
-        seen.add(id(lib))
+        tags[id(lib)] = f"lib{len(tags)}"
         for f in lib._final_module.functions:
             if not f.is_declaration:
-                symbols[lib.get_pointer_to_function(f.name)] = f.name
+                symbols[lib.get_pointer_to_function(f.name)] = f"{f.name}@{tags[id(lib)]}"
         for other in getattr(lib, "_linking_libraries", []):
             walk(other)
 
@@ -66,7 +69,8 @@ def child(args, out):
             for cres in obj.overloads.values():
                 walk(cres.library)
                 if obj.__name__ in FUNCTIONS:
-                    objects[obj.__name__] = cres.library._get_compiled_object()
+                    objects[obj.__name__] = (tags[id(cres.library)],
+                                             cres.library._get_compiled_object())
     addresses = sorted(symbols)
     with open(f"/tmp/perf-{os.getpid()}.map", "w") as fh:
         for a, b in zip(addresses, addresses[1:] + [addresses[-1] + 4096], strict=True):
@@ -124,14 +128,15 @@ def main(argv=None):
         for row in fh:
             a, _, name = row.split(maxsplit=2)
             starts[name.strip()] = int(a, 16)
-    code = {}
-    for name, blob in info["objects"].items():
+    code, owner = {}, {}
+    for name, (tag, blob) in info["objects"].items():
         path = os.path.join(work, name + ".o")
         with open(path, "wb") as fh:
             fh.write(blob)
         symbols, instructions = disassemble(path)
+        symbols = {f"{sym}@{tag}": addr for sym, addr in symbols.items()}
         code[name] = (symbols, instructions, [a for a, _, _ in instructions])
-    owner = {sym: name for name, (symbols, _, _) in code.items() for sym in symbols}
+        owner.update(dict.fromkeys(symbols, name))
     samples = subprocess.run(["perf", "script", "-i", data, "-F", "ip,sym"],
                              capture_output=True, text=True).stdout.split("\n")
     by_function, by_line, by_kind = collections.Counter(), collections.Counter(), \
@@ -147,7 +152,7 @@ def main(argv=None):
             continue
         symbols, instructions, keys = code[name]
         total += 1
-        short = re.sub(r"B\d.*", "", sym).split("ase_needles")[-1]
+        short = re.sub(r"B\d.*", "", sym.rpartition("@")[0]).split("ase_needles")[-1]
         by_function[short] += 1
         addr = symbols[sym] + ip - starts[sym]
         k = bisect.bisect_right(keys, addr) - 1
@@ -155,7 +160,8 @@ def main(argv=None):
         for kind, pattern in KINDS.items():
             if k > 0 and re.search(pattern, instructions[k - 1][2]):
                 by_kind[kind] += 1
-    print(f"{total} samples in {', '.join(FUNCTIONS)} (and what they inline)")
+    print(f"{total} samples in the code of {', '.join(FUNCTIONS)} (and what they inline "
+          "or call in their own libraries)")
     for name, count in by_function.most_common():
         print(f"  {100 * count / total:5.1f}%  {name}")
     print("instructions just after:")
