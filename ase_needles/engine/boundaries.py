@@ -216,13 +216,8 @@ def shift_clock(boundary, bk, t):
 def image_shift(boundary, sx, sy, sz):
     """The image shift the pair searches take for a cell ``(sx, sy, sz)`` away: those
     three numbers, or under Lees-Edwards four, the image's velocity along x (0 off the
-    gradient faces) last, so that every shift of a sheared scan has one type (and the
-    needles' deferred pairs keep it, ``deferred_shift``; compiled only)."""
-
-
-def deferred_shift(boundary, val, k):
-    """The image shift of a deferred pair ``k`` kept in ``val`` (columns 0-2, and 9 for
-    the image's velocity under Lees-Edwards; compiled only)."""
+    gradient faces) last, so that every shift of a sheared scan has one type (compiled
+    only)."""
 
 
 def _three(boundary, sx, sy, sz):
@@ -231,14 +226,6 @@ def _three(boundary, sx, sy, sz):
 
 def _four(boundary, sx, sy, sz):
     return (sx, sy, sz, 0.0)
-
-
-def _kept_three(boundary, val, k):
-    return (val[k, 0], val[k, 1], val[k, 2])
-
-
-def _kept_four(boundary, val, k):
-    return (val[k, 0], val[k, 1], val[k, 2], val[k, 9])
 
 
 def _offset_at(boundary, bk, now):
@@ -296,11 +283,6 @@ def _no_shift(boundary, bk, t):
 @overload(image_shift, jit_options=_INLINE)
 def _ov_image_shift(boundary, sx, sy, sz):
     return _four if boundary_of_type(boundary).sheared else _three
-
-
-@overload(deferred_shift, jit_options=_INLINE)
-def _ov_deferred_shift(boundary, val, k):
-    return _kept_four if boundary_of_type(boundary).sheared else _kept_three
 
 
 @overload(is_sheared, jit_options=_INLINE)
@@ -425,7 +407,7 @@ def seed_streams(seeds):
 
 
 __all__ = ["Periodic", "Walls", "LeesEdwards", "OFFSET", "TURNS", "is_sheared",
-           "shear_frame", "flow_velocity", "image_shift", "deferred_shift", "add_virial",
+           "shear_frame", "flow_velocity", "image_shift", "add_virial",
            "shift_clock",
            "carry_offset", "lees_edwards",
            "box_offset", "OPEN", "HARD", "THERMAL", "register", "has_walls",

@@ -59,8 +59,8 @@ def pair_time(p, bk, i, j, shift, now, horizon):
 
 def finish_scan(p, bk, boundary, i, now, best, partner, kind, tally):
     """Complete a scan of cells for ``i``: search the pairs that ``pair_time`` deferred
-    (their image shifts as ``boundaries.deferred_shift`` reads them) and return the
-    updated ``(best, partner, kind, tally)``."""
+    (with the relative position and velocity of the partner's image kept at defer time)
+    and return the updated ``(best, partner, kind, tally)``."""
 
 
 def collide(p, bk, law, i, j, elastic):

@@ -113,19 +113,6 @@ def image_velocity(v, shift):
     Lees-Edwards face (``engine.boundaries``; compiled only)."""
 
 
-def store_image_velocity(val, k, shift):
-    """Keep the image's velocity of a four-number shift in ``val[k, 9]`` (nothing for
-    three; compiled only)."""
-
-
-def _store_four(val, k, shift):
-    val[k, 9] = shift[3]
-
-
-def _store_none(val, k, shift):
-    pass
-
-
 def _same_shift(shift):
     return shift
 
@@ -144,11 +131,6 @@ def _sliding_velocity(v, shift):
 
 def _four(shift):
     return isinstance(shift, types.BaseTuple) and len(shift) == 4
-
-
-@overload(store_image_velocity, jit_options={**JIT, "forceinline": True})
-def _ov_store_image_velocity(val, k, shift):
-    return _store_four if _four(shift) else _store_none
 
 
 @overload(image_position, jit_options={**JIT, "forceinline": True})
