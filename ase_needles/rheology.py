@@ -33,8 +33,8 @@ import math
 import numpy as np
 
 from ._scene_analysis import _SceneAnalysis
-from .errors import real
 from .flow import _plane, flow_velocity
+from .models.common import require_positive
 
 #: default number of blocks of frames for the error bars
 BLOCKS = 5
@@ -502,9 +502,9 @@ class ShearThermostat:
         for name in ("atoms", "shear_rate", "model"):
             if not hasattr(dyn, name):
                 raise ValueError(f"dyn must be an EventDrivenDynamics (it has no {name!r})")
-        self.temperature = _positive_temperature("temperature", temperature)
+        self.temperature = require_positive("temperature", temperature)
         self.rot_temperature = (self.temperature if rot_temperature is None else
-                                _positive_temperature("rot_temperature", rot_temperature))
+                                require_positive("rot_temperature", rot_temperature))
         self.dyn = dyn
         self.heat = 0.0
         self.calls = 0
@@ -556,13 +556,6 @@ class ShearThermostat:
         self.heat += e_before - e_after
         self.calls += 1
         self.last_factors = (scale, scale_rot)
-
-
-def _positive_temperature(name, value):
-    value = real(name, value, "a positive finite number")
-    if not (value > 0 and math.isfinite(value)):
-        raise ValueError(f"{name} must be positive and finite, got {value!r}")
-    return value
 
 
 __all__ = ["BLOCKS", "COLLISION_VIRIAL", "nematic_tensor", "nematic_order",
