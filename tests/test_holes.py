@@ -238,6 +238,28 @@ def test_viscoelastic_delta_of_the_wrong_type():
                             restitution=laws.Viscoelastic("0.1"))
 
 
+def test_spin_over_a_huge_timestep_keeps_unit_axes():
+    """Needles of L = 1e-100 that do not translate, spinning at |w| ~ 1e100, over one
+    sample of 1e300: the phase |w| dt overflows (found by the fuzz suite outside its CI
+    trials; the axes ended NaN). Each axis must stay a unit vector turned about its
+    angular velocity, and the state a valid scene that runs on."""
+    atoms = needle_gas(8, 0.1, length=1e-100, temperature=0.0, rot_temperature=1.0, seed=1)
+    omega = atoms.arrays["angular_velocity"].copy()
+    assert np.linalg.norm(omega, axis=1).min() > np.finfo(float).max / 1e300
+    positions = atoms.positions.copy()
+    dyn = EventDrivenDynamics(atoms, 1e300, restitution=0.8, progress=False)
+    dyn.run(2)
+    axis = atoms.arrays["axis"]
+    assert np.all(np.isfinite(axis))
+    np.testing.assert_allclose(np.linalg.norm(axis, axis=1), 1.0, rtol=0, atol=1e-15)
+    turned = np.abs(np.sum(axis * omega, axis=1)) / np.linalg.norm(omega, axis=1)
+    assert turned.max() < 1e-15
+    np.testing.assert_array_equal(atoms.arrays["angular_velocity"], omega)
+    np.testing.assert_array_equal(atoms.positions, positions)
+    assert dyn.collisions == 0
+    assert scene_kind(atoms) == "needles"
+
+
 # the one hole left open (test_fuzz.py draws around it)
 
 

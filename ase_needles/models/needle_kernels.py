@@ -50,11 +50,21 @@ def rotation_frame(u, w):
 
 @njit(**JIT)
 def rotate_axis(u, w, dt):
-    """Axis after free rotation for a time ``dt``, renormalised against drift."""
+    """Axis after free rotation for a time ``dt``, renormalised against drift.
+
+    A phase ``|w| dt`` beyond floating point (``|w| > 1.8e8`` over ``dt = 1e300``) would
+    be ``inf`` and the axis NaN; the rotation is periodic, so ``dt`` is then taken modulo
+    the period ``2 pi / |w|``. The angle so found is as good as any other: a phase that
+    large is uncertain by far more than ``2 pi`` (the rounding of ``|w|`` alone), and the
+    axis stays a unit vector turned about ``w``. Finite phases are not touched.
+    """
     p, wn = rotation_frame(u, w)
     if wn == 0.0 or dt == 0.0:
         return u
-    s, c = sincos(wn * dt)
+    phase = wn * dt
+    if math.isinf(phase):
+        phase = wn * (dt % (2.0 * math.pi / wn))
+    s, c = sincos(phase)
     x = axpy(c, u, scale(s, p))
     return scale(1.0 / norm(x), x)
 
