@@ -60,7 +60,7 @@ from numba import njit
 
 from ase_needles import EventDrivenDynamics
 from ase_needles.engine import cells, loop, tree
-from ase_needles.engine.boundaries import Periodic
+from ase_needles.engine.boundaries import Periodic, sheared
 from ase_needles.engine.hooks import collide, move_to
 from ase_needles.engine.state import EventKind
 from ase_needles.vec import prefetch
@@ -351,13 +351,13 @@ def _replay(p, bk, law, boundary, ev_i, ev_j, ev_kind, ev_t, ahead, tree_on, par
         kind = ev_kind[k]
         if kind == CROSSING:
             if crossing_search:
-                loop._predict(p, bk, boundary, i, t, bk.cross_dir[i], tree_on)
+                loop._predict(p, bk, boundary, i, t, bk.cross_dir[i], tree_on, sheared(boundary))
             else:
                 _move_across(p, bk, boundary, i, t, tree_on)
             continue
         if kind == REPREDICT:
             if own_search:
-                loop._predict(p, bk, boundary, i, t, np.int64(-1), tree_on)
+                loop._predict(p, bk, boundary, i, t, np.int64(-1), tree_on, sheared(boundary))
             else:
                 move_to(p, i, t)
                 _no_search(p, bk, boundary, i, t, tree_on)
@@ -369,23 +369,15 @@ def _replay(p, bk, law, boundary, ev_i, ev_j, ev_kind, ev_t, ahead, tree_on, par
         elastic = t - bk.tlast[i] < t_c or t - bk.tlast[j] < t_c
         loss, vn = collide(p, bk, law, i, j, elastic)
         st.energy -= loss
-        side = 1.0 if vn <= 0.0 else -1.0
-        bk.last_side[i] = side
-        bk.last_side[j] = side
-        bk.coll_count[i] += 1
-        bk.coll_count[j] += 1
-        bk.tlast[i] = t
-        bk.tlast[j] = t
-        bk.last_partner[i] = j
-        bk.last_partner[j] = i
+        loop.record_collision(bk, i, j, vn, t)
         if st.horizon > 0.0 and st.energy < 0.5 * st.horizon_energy:
             loop.rebase_horizon(p, bk)
         if own_search:
-            loop._predict(p, bk, boundary, i, t, np.int64(-1), tree_on)
+            loop._predict(p, bk, boundary, i, t, np.int64(-1), tree_on, sheared(boundary))
         else:
             _no_search(p, bk, boundary, i, t, tree_on)
         if partner_search:
-            loop._predict(p, bk, boundary, j, t, np.int64(-1), tree_on)
+            loop._predict(p, bk, boundary, j, t, np.int64(-1), tree_on, sheared(boundary))
         else:
             _no_search(p, bk, boundary, j, t, tree_on)
     loop.synchronise(p, bk, ev_t[m - 1])

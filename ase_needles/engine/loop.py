@@ -537,6 +537,25 @@ def prefetch_event(p, bk, i):
     prefetch(bk.last_side, i)
 
 
+@njit(**JIT, inline="always")
+def record_collision(bk, i, j, vn, t):
+    """The bookkeeping of a collision of ``i`` and ``j`` at ``t`` with normal velocity
+    ``vn`` (``hooks.collide``): both have changed course (their collision counters
+    invalidate every prediction with them), collided at ``t`` (the TC model's clock) and
+    with each other (the needles' just-collided pair), and came from the side of
+    ``f = r_ij . (u_i x u_j)`` (symmetric in ``i, j``) that ``vn`` tells: ``f' = |u_i x
+    u_j| V.n`` at the contact, negative on the way in from ``f > 0``."""
+    side = 1.0 if vn <= 0.0 else -1.0
+    bk.last_side[i] = side
+    bk.last_side[j] = side
+    bk.coll_count[i] += 1
+    bk.coll_count[j] += 1
+    bk.tlast[i] = t
+    bk.tlast[j] = t
+    bk.last_partner[i] = j
+    bk.last_partner[j] = i
+
+
 @njit(**JIT)
 def drive(p, bk, boundary, driving, t):
     """The drive event at ``t`` (``ase_needles.driving``): the particles it picks are
@@ -635,17 +654,7 @@ def advance(p, bk, law, driving, boundary, t_stop, collision_stop, max_events):
             st.energy -= loss
             if st.horizon > 0.0 and st.energy < 0.5 * st.horizon_energy:
                 rebase_horizon(p, bk)
-            # the side of f = r_ij . (u_i x u_j) (symmetric in i, j) the pair came from:
-            # f' = |u_i x u_j| V.n at the contact, negative on the way in from f > 0
-            side = 1.0 if vn <= 0.0 else -1.0
-            bk.last_side[i] = side
-            bk.last_side[j] = side
-            bk.coll_count[i] += 1
-            bk.coll_count[j] += 1
-            bk.tlast[i] = t
-            bk.tlast[j] = t
-            bk.last_partner[i] = j
-            bk.last_partner[j] = i
+            record_collision(bk, i, j, vn, t)
             ctr.collisions += 1
             predict(p, bk, boundary, i, t)
             predict(p, bk, boundary, j, t)
