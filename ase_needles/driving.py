@@ -265,12 +265,6 @@ INFO_KEYS = ("driving", "heating_rate", "rot_heating_rate", "kick_rate", "bath_t
              "bath_rate", "driving_rng")
 
 
-def shift(compiled, t):
-    """Python side of a synchronisation to ``t``: the drive's clock moves with the engine's."""
-    if compiled is not None:
-        compiled.state[0]["next_time"] -= t
-
-
 # ---------------------------------------------------------------------------------------
 # compiled: what the loop calls on a drive (``engine.loop.advance``)
 

@@ -24,9 +24,8 @@ and of the likely next event are issued ahead (``vec.prefetch``).
 
 import numpy as np
 
-from . import boundaries
-from .boundaries import OPEN, LeesEdwards, Periodic
-from .loop import advance, collision_time, initialise, search_horizon, synchronise
+from .boundaries import OPEN, Periodic
+from .loop import advance, collision_time, initialise, reset_clock, search_horizon
 from .state import COUNTERS, SETTINGS, Book, EventKind, PairStatus, Status, carve
 
 #: Scenes of at least this many particles are relabelled in spatial order when the engine
@@ -280,11 +279,7 @@ class EventEngine:
         """Bring every particle to the time of the last processed event (after an
         interruption between event budgets)."""
         t = float(self.settings["event_time"])
-        if isinstance(self.boundary, LeesEdwards):
-            boundaries.carry_offset(self.boundary, self.book, t)
-        synchronise(self.particles, self.book, t)
-        if self.driving is not None:
-            self.driving.state[0]["next_time"] -= t
+        reset_clock(self.particles, self.book, self.boundary, self.driving, t)
         self.clock += t
 
 

@@ -323,13 +323,6 @@ def _ov_shift_clock(boundary, bk, t):
     return _shift_clock if boundary_of_type(boundary).sheared else _no_shift
 
 
-def carry_offset(boundary, bk, t):
-    """``shift_clock`` from Python (``EventEngine.synchronise``)."""
-    d, k, _ = _offset_at(boundary, bk, t)
-    boundary.state[OFFSET] = d
-    boundary.state[TURNS] = float(k)
-
-
 def lees_edwards(shear_rate, offset=0.0, box_x=None, virial=None):
     """A ``LeesEdwards`` boundary of ``shear_rate`` whose box offset is ``offset`` now
     (unreduced; reduced here into ``[0, box_x)`` with its whole turns kept) and whose
@@ -409,7 +402,7 @@ def seed_streams(seeds):
 __all__ = ["Periodic", "Walls", "LeesEdwards", "OFFSET", "TURNS", "is_sheared",
            "shear_frame", "flow_velocity", "image_shift", "add_virial",
            "shift_clock",
-           "carry_offset", "lees_edwards",
+           "lees_edwards",
            "box_offset", "OPEN", "HARD", "THERMAL", "register", "has_walls",
            "neighbour_cell", "face_open", "boundary_of_type", "uniform", "gaussian",
            "flux_speed", "seed_streams"]

@@ -460,6 +460,19 @@ def synchronise(p, bk, t):
     st.sync_time = t
 
 
+@njit(**JIT)
+def reset_clock(p, bk, boundary, driving, t):
+    """Make ``t`` the clock's new zero: every particle synchronised to it
+    (``synchronise``), and what else keeps time on the clock moved with it, the box
+    offset of a sheared boundary (``shift_clock``) and the next drive event. At a sample
+    and a collision stop (``advance``) and after an interruption between event budgets
+    (``EventEngine.synchronise``, from Python)."""
+    shift_clock(boundary, bk, t)
+    synchronise(p, bk, t)
+    if driving is not None:
+        driving.state[0].next_time -= t
+
+
 @njit(**JIT, inline="always")
 def search_horizon(settings):
     """How far ahead a full prediction searches: the ``horizon`` setting, scaled with the
@@ -617,10 +630,7 @@ def advance(p, bk, law, driving, boundary, t_stop, collision_stop, max_events):
                 drive(p, bk, boundary, driving, t_drive)
                 continue
         if t > t_stop:
-            shift_clock(boundary, bk, t_stop)
-            synchronise(p, bk, t_stop)
-            if driving is not None:
-                driving.state[0].next_time -= t_stop
+            reset_clock(p, bk, boundary, driving, t_stop)
             return Status.REACHED_TIME
         if t == np.inf:
             return Status.NO_MORE_EVENTS
@@ -659,10 +669,7 @@ def advance(p, bk, law, driving, boundary, t_stop, collision_stop, max_events):
             predict(p, bk, boundary, i, t)
             predict(p, bk, boundary, j, t)
             if ctr.collisions >= collision_stop:
-                shift_clock(boundary, bk, t)
-                synchronise(p, bk, t)
-                if driving is not None:
-                    driving.state[0].next_time -= t
+                reset_clock(p, bk, boundary, driving, t)
                 return Status.REACHED_COLLISIONS
         elif has_walls(boundary) and kind == EventKind.WALL:
             face = -2 - bk.coll_partner[i]
