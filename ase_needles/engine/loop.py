@@ -460,13 +460,14 @@ def synchronise(p, bk, t):
     st.sync_time = t
 
 
-@njit(**JIT)
+@njit(**JIT, inline="always")
 def reset_clock(p, bk, boundary, driving, t):
     """Make ``t`` the clock's new zero: every particle synchronised to it
     (``synchronise``), and what else keeps time on the clock moved with it, the box
     offset of a sheared boundary (``shift_clock``) and the next drive event. At a sample
     and a collision stop (``advance``) and after an interruption between event budgets
-    (``EventEngine.synchronise``, from Python)."""
+    (``EventEngine.synchronise``, from Python). Inlined: as a call from ``advance``,
+    spheres ran 4% slower in a paired A/B (``benchmarks/ab.py``, 3 rounds of 60 turns)."""
     shift_clock(boundary, bk, t)
     synchronise(p, bk, t)
     if driving is not None:
