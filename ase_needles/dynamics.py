@@ -357,13 +357,21 @@ class EventDrivenDynamics(MolecularDynamics):
         Every frame records it (``atoms.info["driving"]``, its parameters and the
         generator's state ``driving_rng``): a run resumed from a frame with the same
         driving and no seed goes on with the same random stream.
+    resort_every : float or None
+        Scenes of at least ``engine.SORT_MIN_PARTICLES`` particles are labelled in
+        spatial order inside the engine, and relabelled at the first sample after every
+        ``resort_every`` collisions per particle, as the particles diffuse away from
+        that order (``EventEngine.relabel``; speed only: ``atoms``, the frames and every
+        result stay in the caller's order, and the dynamics is the same).
+        ``None`` or 0: never after the engine's build.
     """
 
     def __init__(self, atoms, timestep, *, restitution, tangential_restitution=-1.0,
                  walls=None, shear_rate=None, trajectory=None, logfile=None, loginterval=1,
                  collision_time=None, graze=DEFAULT_GRAZE,
                  search_horizon=HORIZON_MEAN_FREE_TIMES, append_trajectory=False,
-                 progress=None, driving=None, **kwargs):
+                 progress=None, driving=None,
+                 resort_every=eng.RESORT_COLLISIONS_PER_PARTICLE, **kwargs):
         self.law = laws.make_law(restitution, tangential_restitution)
         #: the wall of each face (``walls.FACES``; ``None``: periodic); a frame's
         #: record of its walls rebuilds them when ``walls`` is not given
@@ -390,6 +398,14 @@ class EventDrivenDynamics(MolecularDynamics):
         if not search_horizon > 0:
             raise ValueError(f"search_horizon must be positive (inf: none), "
                              f"got {search_horizon!r}")
+        if resort_every is None:
+            resort_every = 0.0
+        resort_every = real("resort_every", resort_every,
+                            "a non-negative number of collisions per particle (0: never)")
+        if not resort_every >= 0:
+            raise ValueError(f"resort_every must be non-negative (0 or None: never), "
+                             f"got {resort_every!r}")
+        self.resort_every = float(resort_every)
         loginterval = integer("loginterval", loginterval, "a positive integer")
         if loginterval < 1:
             raise ValueError(f"loginterval must be a positive integer, got {loginterval!r}")
@@ -544,7 +560,8 @@ class EventDrivenDynamics(MolecularDynamics):
             np.diag(np.asarray(a.cell)), law=self.law, collision_time=self.collision_time,
             graze=self.graze, time=float(a.info.get("time", 0.0)),
             collisions=int(a.info.get("collisions", 0)), horizon=self._horizon(tau),
-            image=_images(a), driving=self._drive, boundary=self.boundary)
+            image=_images(a), driving=self._drive, boundary=self.boundary,
+            resort_every=self.resort_every)
         if old is not None:
             # a rebuilt engine (a changed state) continues the event statistics
             counts = self.engine.book.counters[0]
@@ -765,6 +782,8 @@ class EventDrivenDynamics(MolecularDynamics):
         if status == eng.Status.NO_MORE_EVENTS:
             raise RuntimeError("no further events will ever happen (nothing moves): "
                                "give a finite time to advance to")
+        # synchronised: the one moment a relabelling costs no more than its permutation
+        self.engine.relabel_if_due()
         self._sync_atoms()
         return shown
 

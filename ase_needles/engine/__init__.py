@@ -24,7 +24,7 @@ and of the likely next event are issued ahead (``vec.prefetch``).
 
 import numpy as np
 
-from . import boundaries
+from . import boundaries, relabel
 from .boundaries import OPEN, LeesEdwards, Periodic
 from .loop import advance, collision_time, initialise, search_horizon, synchronise
 from .state import COUNTERS, SETTINGS, Book, EventKind, PairStatus, Status, carve
@@ -37,6 +37,11 @@ from .state import COUNTERS, SETTINGS, Book, EventKind, PairStatus, Status, carv
 #: Smaller scenes fit in cache and keep the user's labels, so their engine arrays read in
 #: the user's order.
 SORT_MIN_PARTICLES = 4096
+#: A relabelled scene is relabelled again (``EventEngine.relabel``) once its gas has done
+#: this many collisions per particle since the last ordering (``relabel_if_due``): the
+#: order decays as the particles diffuse (``docs/performance.md``, "Periodic re-sorting
+#: along the Morton curve", measured with ``benchmarks/bench_resort.py``)
+RESORT_COLLISIONS_PER_PARTICLE = 4.0
 #: linked cells kept per particle at most (with at least ``MIN_CELL_CAP`` in all): cells
 #: one interaction range wide number ``V / reach^3``, which in a dilute scene is far more
 #: than the particles (mostly empty cells, and memory growing with the box, not with
@@ -58,15 +63,6 @@ def cell_grid(box, reach, n):
     return per.astype(np.int64)
 
 
-def _spread_bits(x):
-    """The 21 low bits of each integer of ``x`` spaced three apart (for a Morton code)."""
-    x = np.asarray(x, dtype=np.uint64) & np.uint64(0x1FFFFF)
-    out = np.zeros_like(x)
-    for b in range(21):
-        out |= ((x >> np.uint64(b)) & np.uint64(1)) << np.uint64(3 * b)
-    return out
-
-
 def spatial_order(pos, cell_size, ncell):
     """Permutation that lists particles cell by cell, the cells along a Morton curve.
 
@@ -85,9 +81,7 @@ def spatial_order(pos, cell_size, ncell):
         close), and the particles of one cell keep their relative order.
     """
     c = np.clip(np.floor(pos / cell_size).astype(np.int64), 0, np.asarray(ncell) - 1)
-    key = (_spread_bits(c[:, 0]) | (_spread_bits(c[:, 1]) << np.uint64(1))
-           | (_spread_bits(c[:, 2]) << np.uint64(2)))
-    return np.argsort(key, kind="stable")
+    return relabel.morton_order(c)
 
 
 def _next_pow2(n):
@@ -142,11 +136,16 @@ class EventEngine:
         Relabel the particles in spatial order (``spatial_order``); ``None``: for scenes
         of at least ``SORT_MIN_PARTICLES``. The engine's arrays are then in its own order:
         ``order`` maps it to the caller's and ``in_caller_order`` reads an array back.
+    resort_every : float
+        Collisions per particle between relabellings of a relabelled engine
+        (``relabel_if_due``; default ``RESORT_COLLISIONS_PER_PARTICLE``); 0 or ``inf``:
+        never after the build. An engine built without ``sort`` is never relabelled.
     """
 
     def __init__(self, model, positions, velocities, masses, arrays, box, *, law,
                  collision_time, graze, time=0.0, collisions=0, horizon=0.0, sort=None,
-                 image=None, driving=None, boundary=None):
+                 image=None, driving=None, boundary=None,
+                 resort_every=RESORT_COLLISIONS_PER_PARTICLE):
         self.model = model
         self.law = law
         self.driving = driving
@@ -226,6 +225,9 @@ class EventEngine:
         self.particles.tref[:] = 0.0
         self.clock = float(time)
         initialise(self.particles, self.book, self.boundary)
+        self.resort_every = float(resort_every)
+        #: the collision count at the last ordering of the labels (the build's)
+        self.ordered_at = int(collisions)
 
     @property
     def settings(self):
@@ -240,6 +242,33 @@ class EventEngine:
         out = np.empty_like(a)
         out[self.order] = a
         return out
+
+    def relabel(self):
+        """Relabel the particles along the Morton curve of the cells they are in now
+        (``relabel.permute``: every per-particle array in place, partners and cell links
+        mapped, the event tree rebuilt), and compose ``order`` with it, so that the
+        caller's order of every array read back (``in_caller_order``) is unchanged.
+
+        Valid whenever ``advance`` has returned; the run goes on as it would have (each
+        cell's list keeps its order, so predictions visit the same candidates in the
+        same sequence; only events at exactly equal times may be taken in another
+        order). An engine built without ``sort`` is given an ``order`` here."""
+        perm = relabel.cell_order(self.book)
+        relabel.permute(self.particles, self.book, perm)
+        self.order = perm if self.order is None else self.order[perm]
+        self.ordered_at = self.collisions
+
+    def relabel_if_due(self):
+        """``relabel`` if the engine was built in spatial order and its gas has done
+        ``resort_every`` collisions per particle since the last ordering; returns
+        whether it did. The dynamics calls it at every sample, where the engine is
+        synchronised."""
+        n = self.book.cell.shape[0]
+        if (self.order is None or not 0.0 < self.resort_every < np.inf
+                or 2.0 * (self.collisions - self.ordered_at) < self.resort_every * n):
+            return False
+        self.relabel()
+        return True
 
     def images(self):
         """Periodic image of every particle, ``(n, 3)`` integers in the caller's order:
@@ -290,4 +319,4 @@ class EventEngine:
 
 __all__ = ["EventEngine", "Status", "EventKind", "PairStatus", "SETTINGS", "COUNTERS",
            "advance", "collision_time", "search_horizon", "spatial_order", "cell_grid",
-           "SORT_MIN_PARTICLES"]
+           "SORT_MIN_PARTICLES", "RESORT_COLLISIONS_PER_PARTICLE"]
