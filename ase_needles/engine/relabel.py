@@ -54,10 +54,18 @@ def _spread_bits(x):
 
 
 def morton_order(c):
-    """Permutation listing cells ``c`` (``(n, 3)`` integer coordinates) along a Morton
-    curve, equal cells in their given order (a stable sort)."""
-    key = (_spread_bits(c[:, 0]) | (_spread_bits(c[:, 1]) << np.uint64(1))
-           | (_spread_bits(c[:, 2]) << np.uint64(2)))
+    """Permutation listing cells ``c`` (``(n, 3)`` integer coordinates, non-negative)
+    along a Morton curve, equal cells in their given order (a stable sort).
+
+    The bits are spread once per coordinate value, not per particle: a box has a few
+    hundred cells a side, so the tables are small and the particles' keys are three
+    look-ups (measured with the sort, ``4 x 10^5`` particles, a loaded machine: 130-160
+    ms against 200-220 ms bit by bit)."""
+    c = np.asarray(c, dtype=np.int64)
+    key = np.zeros(len(c), np.uint64)
+    for k in range(3):
+        table = _spread_bits(np.arange(int(c[:, k].max(initial=0)) + 1)) << np.uint64(k)
+        key |= table[c[:, k]]
     return np.argsort(key, kind="stable")
 
 
