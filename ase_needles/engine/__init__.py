@@ -40,10 +40,10 @@ SORT_MIN_PARTICLES = 4096
 #: A relabelled scene is relabelled again (``EventEngine.relabel``) once its gas has done
 #: this many collisions per particle since the last ordering (``relabel_if_due``), as the
 #: particles diffuse away from the order. Measured in paired long runs of needles
-#: (``benchmarks/bench_resort.py``; ``docs/performance.md``, "Periodic re-sorting along
-#: the Morton curve"): every 2 against never, the whole run 2.1% faster at ``10^5`` and
-#: 2.7% at ``4 x 10^5`` (every 4: -0.1% and -0.7%); within the machine's noise at
-#: ``10^5``, where the scene nearly fits in the last-level cache
+#: (``benchmarks/bench_resort.py``; ``docs/performance.md``, "Built: periodic
+#: re-sorting along the Morton curve"): every 2 against never, the whole run 2.1%
+#: faster at ``10^5`` and 0.9-2.7% at ``4 x 10^5`` (every 4: -0.1% and -0.7%); within
+#: the machine's noise, the relabellings under load taking back most of a 3-4% gain
 RESORT_COLLISIONS_PER_PARTICLE = 2.0
 #: linked cells kept per particle at most (with at least ``MIN_CELL_CAP`` in all): cells
 #: one interaction range wide number ``V / reach^3``, which in a dilute scene is far more

@@ -2,9 +2,10 @@
 
 A large scene is labelled in spatial order when its engine is built (``spatial_order``),
 so that the particles a prediction visits sit close in memory. The gas diffuses and that
-order decays (``docs/performance.md``, "Periodic re-sorting"): ``permute`` relabels a
-running engine in place, every per-particle array of its state and bookkeeping at once,
-so that the event loop goes on exactly as it would have under the old labels.
+order decays (``docs/performance.md``, "Built: periodic re-sorting"): ``permute``
+relabels a running engine in place, every per-particle array of its state and
+bookkeeping at once, so that the event loop goes on as it would have under the old
+labels (up to the order of events at exactly the same time).
 
 What a relabelling keeps, and why the run stays the same run:
 
