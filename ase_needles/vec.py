@@ -18,7 +18,13 @@ from numba.extending import intrinsic
 #: without them. The engine allocates nothing in compiled code, so it needs no runtime;
 #: numba compiles its own hot helpers (``unicode``, ``mergesort``) the same way. A
 #: function compiled this way must not create arrays.
-JIT = {"cache": True, "_nrt": False}
+#:
+#: ``no_cfunc_wrapper``: numba makes every compiled function a C-callable wrapper too,
+#: used only where a compiled function is a first-class value (``types.FunctionType``),
+#: which the package never makes; its lowering and machine code were a seventh of a cold
+#: start of the main job (``docs/performance.md``, "Cold start"). The Python wrapper
+#: stays: any of these functions can still be called from Python.
+JIT = {"cache": True, "_nrt": False, "no_cfunc_wrapper": True}
 
 
 @njit(**JIT)
