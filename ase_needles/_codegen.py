@@ -1,4 +1,5 @@
-"""Linking a large compiled callee after, not before, its caller's optimisation.
+"""A large compiled callee: kept out of its caller's optimisation, and its machine code
+made once.
 
 numba (``CPUCodeLibrary.finalize``) links the optimised module of every compiled function
 a function calls into that function's module and runs LLVM's module pipeline over the
@@ -8,13 +9,28 @@ instructions), is not inlined anywhere: its already optimised code is only optim
 again in every caller's library (``advance``, ``initialise``), half of each one's LLVM
 time, for the same code (``docs/performance.md``, "Cold start").
 
-So the package's libraries link such a callee after their own pipeline: their code is
-optimised with the small callees visible as before, then the large callee's optimised
-module is linked in as it is and what nothing calls is dropped (LLVM's global dead code
-elimination). Each library still holds all the code it runs (numba's cache keeps one
-self-contained object per function). A callee is linked late if its own function is one
-of this package's (its mangled name), is not ``alwaysinline`` and has at least
-``LATE_MIN_INSTRUCTIONS``; every other library is finalised by numba as before.
+So the package's libraries do not link such a callee into their module before their
+pipeline: their code is optimised with the small callees visible as before and the large
+one as a declaration (LLVM would not have inlined it). Its machine code is then not made
+again either: the caller's machine code calls the callee's symbol, which numba's JIT
+engine (one MCJIT for all libraries) resolves to the callee's own library, already
+finalised (``add_linking_library`` finalises a callee before its caller). The
+callee's machine code was, before this, made in every caller's library too: the
+prediction's three times (its own, ``advance``'s and ``initialise``'s).
+
+numba's cache keeps one object per function, loaded on its own in a later process, so a
+caller's cache entry carries the object code of every callee it resolves this way (and of
+theirs: ``_Dep``, in load order), and loading the entry first loads those not yet in the
+engine. A cached caller therefore never calls an undefined symbol, whatever was loaded
+before it; a callee loaded twice (by its own entry and a caller's) is harmless, the engine
+resolves later calls to either copy of the same code. Where a callee's object code is
+not at hand (a library compiled without numba's object caching), it is linked into the
+caller after the caller's pipeline instead, as the previous version of this module did
+for every large callee: optimised once, made into machine code in each library.
+
+A callee is treated so if its own function is one of this package's (its mangled name),
+is not ``alwaysinline`` and has at least ``LATE_MIN_INSTRUCTIONS``; every other library
+is finalised by numba as before.
 
 Installed with the cache locator when numba is imported (``_cache._install_locator``).
 """
@@ -53,12 +69,18 @@ def _late(library):
     return late
 
 
-#: what of numba's and llvmlite's internals the late linking relies on; where any is
-#: missing (a numba other than the 0.68 this was measured with), libraries are finalised as
-#: numba has them, which is slower to compile, not different in what it computes
-_NEEDS = {"CPUCodeLibrary": ("finalize", "_optimize_final_module",
-                             "_get_module_for_linking"),
+#: what of numba's and llvmlite's internals this relies on; where any is missing (a numba
+#: other than the 0.68 this was measured with), libraries are finalised as numba has them,
+#: which is slower to compile, not different in what it computes
+_NEEDS = {"CPUCodeLibrary": ("finalize", "_optimize_final_module", "_get_module_for_linking",
+                             "serialize_using_object_code", "_unserialize",
+                             "enable_object_caching", "_set_compiled_object",
+                             "_finalize_final_module"),
+          "JitEngine": ("is_symbol_defined", "_load_defined_symbols"),
           "binding": ("create_new_module_pass_manager",)}
+#: the cache entries of libraries that call other libraries' machine code (numba's own
+#: kinds are ``"object"`` and ``"bitcode"``)
+KIND = "ase_needles-object"
 
 
 def supported():
@@ -69,10 +91,66 @@ def supported():
     except ImportError:
         return False
     lib = getattr(codegen, "CPUCodeLibrary", None)
-    return (lib is not None
+    engine = getattr(codegen, "JitEngine", None)
+    return (lib is not None and engine is not None
             and all(hasattr(lib, name) for name in _NEEDS["CPUCodeLibrary"])
+            and all(hasattr(engine, name) for name in _NEEDS["JitEngine"])
             and all(hasattr(ll, name) for name in _NEEDS["binding"])
             and hasattr(getattr(codegen, "CPUCodegen", object), "_pass_builder"))
+
+
+class _Dep:
+    """The machine code of a large callee that a library calls: ``symbols``, what it
+    defines (its own function first), and ``obj``, its object code."""
+
+    __slots__ = ("symbols", "obj")
+
+    def __init__(self, symbols, obj):
+        self.symbols = tuple(symbols)
+        self.obj = obj
+
+
+def _defined(module):
+    names = [f.name for f in module.functions if not f.is_declaration]
+    names += [g.name for g in module.global_variables if not g.is_declaration]
+    return names
+
+
+def _dep_of(library):
+    """``library``'s own machine code as a ``_Dep``, or ``None`` where its object code
+    is not kept (then it is linked late instead)."""
+    dep = getattr(library, "_ase_needles_dep", None)
+    if dep is None:
+        obj = getattr(library, "_ase_needles_object", None)
+        if obj is None and getattr(library, "_object_caching_enabled", False):
+            obj = library._compiled_object
+        if obj is None:
+            return None
+        dep = _Dep(_defined(library._get_module_for_linking()), obj)
+        library._ase_needles_dep = dep
+    return dep
+
+
+def _deps(library):
+    """The ``_Dep`` of every callee ``library`` calls across libraries, in load order."""
+    return getattr(library, "_ase_needles_deps", ())
+
+
+def _load(codegen, name, deps):
+    """Load into the JIT engine the machine code of ``deps`` that it does not hold yet
+    (before a cached library that calls it); return the libraries that hold it."""
+    engine = codegen._engine
+    held = []
+    for k, dep in enumerate(deps):
+        if all(engine.is_symbol_defined(s) for s in dep.symbols):
+            continue
+        library = codegen.create_library(f"{name}.callee{k}")
+        library.enable_object_caching()
+        library._set_compiled_object(dep.obj)
+        library._finalize_final_module()
+        engine._defined_symbols.update(dep.symbols)
+        held.append(library)
+    return held
 
 
 def install():
@@ -88,12 +166,29 @@ def install():
         return
     finalize = lib.finalize
     optimize = lib._optimize_final_module
+    serialize = lib.serialize_using_object_code
+    unserialize = lib._unserialize.__func__
 
     def late_finalize(self):
-        late = [x for x in dict.fromkeys(self._linking_libraries) if _late(x)]
+        linking = list(dict.fromkeys(self._linking_libraries))
+        late = [x for x in linking if _late(x)]
+        called = [x for x in late if _dep_of(x) is not None]
         if late:
             self._linking_libraries = [x for x in self._linking_libraries if x not in late]
-        self._ase_needles_linked_late = late
+        # linked after the pipeline: the large callees whose machine code is not at hand
+        self._ase_needles_linked_late = [x for x in late if x not in called]
+        # what this library's machine code calls: the large callees, and what they and
+        # the libraries linked into this one call in turn
+        deps = {}
+        for x in linking:
+            for dep in _deps(x):
+                deps[id(dep)] = dep
+            if x in called:
+                dep = _dep_of(x)
+                deps[id(dep)] = dep
+        self._ase_needles_deps = tuple(deps.values())
+        # the callees stay alive (their machine code is in the engine regardless)
+        self._ase_needles_callees = called
         finalize(self)
 
     def late_optimize(self):
@@ -110,6 +205,34 @@ def install():
         pm.add_global_dead_code_eliminate_pass()
         pm.run(self._final_module, pb)
 
+    def serialize_with_callees(self):
+        state = serialize(self)
+        deps = _deps(self)
+        if not deps:
+            return state
+        name, kind, data = state
+        return (name, KIND, (kind, data, tuple((d.symbols, d.obj) for d in deps)))
+
+    def unserialize_with_callees(cls, codegen, state):
+        name, kind, data = state
+        if kind != KIND:
+            self = unserialize(cls, codegen, state)
+            deps, held = (), []
+        else:
+            kind, data, saved = data
+            deps = tuple(_Dep(symbols, obj) for symbols, obj in saved)
+            held = _load(codegen, name, deps)
+            self = unserialize(cls, codegen, (name, kind, data))
+        self._ase_needles_deps = deps
+        self._ase_needles_callees = held
+        if kind == "object" and any(n.startswith(_PREFIX) for n in _defined(self._shared_module)):
+            # numba lets go of a loaded library's object code; a caller compiled later
+            # needs it (``_dep_of``)
+            self._ase_needles_object = data[0]
+        return self
+
     lib.finalize = late_finalize
     lib._optimize_final_module = late_optimize
+    lib.serialize_using_object_code = serialize_with_callees
+    lib._unserialize = classmethod(unserialize_with_callees)
     lib._ase_needles_late_link = True
