@@ -1,0 +1,78 @@
+"""numba's cache with ``_codegen``'s calls across libraries: a cached caller carries the
+machine code of the large callees it calls (the prediction ``engine.loop._predict``), so
+that a later process runs the same code whatever it loads first, and gets the same
+trajectory as the process that compiled it."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import ase_needles
+
+PACKAGE = Path(ase_needles.__file__).parent
+
+#: runs the scenes named on the command line (200 needles, 300 collisions each); prints
+#: for each a CRC-32 of the final positions and momenta, whether ``advance`` came from
+#: the cache, and how many libraries its machine code calls into
+RUN = r"""
+import json, sys, zlib
+from ase_needles import EventDrivenDynamics, needle_gas, _codegen
+from ase_needles.engine.loop import advance
+LAWS = {"smooth": dict(restitution=0.8),
+        "rough": dict(restitution=0.8, tangential_restitution=0.3)}
+out = []
+for law in sys.argv[1:]:
+    atoms = needle_gas(200, 0.72, seed=1)
+    EventDrivenDynamics(atoms, 1.0, progress=False, **LAWS[law]).run_until(collisions=300)
+    crc = zlib.crc32(atoms.positions.tobytes() + atoms.get_momenta().tobytes())
+    hits = sum(advance.stats.cache_hits.values())
+    deps = max(len(getattr(advance.overloads[s].library, "_ase_needles_deps", ()))
+               for s in advance.signatures)
+    out.append([law, crc, hits, deps])
+print(json.dumps([_codegen.supported(), out]))
+"""
+
+
+def run(folder, *laws):
+    done = subprocess.run([sys.executable, "-c", RUN, *laws], capture_output=True,
+                          text=True, cwd=folder)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.slow
+def test_cached_callers_run_the_code_they_were_compiled_with(tmp_path):
+    """Cold, then warm; then with the prediction's own cache entry deleted, so that the
+    cached ``advance`` must load the prediction from its own entry and a newly compiled
+    ``advance`` (the rough law) finds the prediction compiled again in the same process;
+    then all of it warm. Every run of a law gives the trajectory of a cold run of that
+    law alone."""
+    shutil.copytree(PACKAGE, tmp_path / "ase_needles",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    supported, cold = run(tmp_path, "smooth")
+    [(_, smooth, hits, deps)] = cold
+    assert hits == 0
+    if supported:
+        assert deps >= 1  # advance calls the prediction's machine code
+    _, warm = run(tmp_path, "smooth")
+    assert warm == [["smooth", smooth, 1, deps]]
+    cache = tmp_path / "ase_needles" / "engine" / "__pycache__"
+    predictions = list(cache.glob("loop._predict-*"))
+    assert predictions
+    for f in predictions:
+        f.unlink()
+    _, mixed = run(tmp_path, "smooth", "rough")
+    assert mixed[0] == ["smooth", smooth, 1, deps]
+    rough = mixed[1][1]
+    assert mixed[1][2] == 1  # the rough law compiled, smooth's advance from the cache
+    _, again = run(tmp_path, "rough", "smooth")
+    assert [x[:2] for x in again] == [["rough", rough], ["smooth", smooth]]
+    assert [x[2] for x in again] == [1, 2]
+    # the rough law compiled on its own, in a fresh copy
+    fresh = tmp_path / "fresh"
+    shutil.copytree(PACKAGE, fresh / "ase_needles", ignore=shutil.ignore_patterns("__pycache__"))
+    assert run(fresh, "rough")[1] == [["rough", rough, 0, deps]]
