@@ -20,8 +20,9 @@ locator steps aside and numba's user-wide cache is used as before. With
 same way: ``benchmarks/bench_compile.py`` points it at an empty folder for a cold start.
 
 The locator is installed when numba is imported (``_hooks.after_import``), so
-``import ase_needles`` does not import numba itself; with it ``_codegen``'s late linking
-of large callees, which changes how a library is put together, not what it computes.
+``import ase_needles`` does not import numba itself; with it ``_codegen``, which makes a
+large callee's machine code once and has its callers' cache entries carry it: it
+changes how a library is put together and cached, not what it computes.
 """
 
 import functools
@@ -144,7 +145,7 @@ def _install_locator():
 
     impl._locator_classes.insert(0, PackageSourcesLocator)
     _lock_saves(caching.IndexDataCacheFile)
-    # and the late linking of the large compiled callees (``_codegen``)
+    # and the large compiled callees' machine code made once (``_codegen``)
     from . import _codegen
 
     _codegen.install()

@@ -35,16 +35,16 @@ is finalised by numba as before.
 Installed with the cache locator when numba is imported (``_cache._install_locator``).
 """
 
-#: own functions of at least this many LLVM instructions are linked after the caller's
-#: pipeline: far above what LLVM's inliner takes (a cost threshold of 250 at O3, about
-#: 50 instructions), so LLVM inlined none of them before either
+#: own functions of at least this many LLVM instructions are kept out of the caller's
+#: pipeline and machine code: far above what LLVM's inliner takes (a cost threshold of
+#: 250 at O3, about 50 instructions), so LLVM inlined none of them before either
 LATE_MIN_INSTRUCTIONS = 2000
 #: the mangled prefix of this package's functions (``_ZN`` and the length of the name)
 _PREFIX = "_ZN11ase_needles"
 
 
 def _late(library):
-    """Whether ``library`` (finalised) is linked after its callers' pipelines."""
+    """Whether ``library`` (finalised) is kept out of its callers' pipelines."""
     late = getattr(library, "_ase_needles_late", None)
     if late is None:
         late = False
@@ -84,7 +84,7 @@ KIND = "ase_needles-object"
 
 
 def supported():
-    """Whether this numba and llvmlite have what the late linking uses."""
+    """Whether this numba and llvmlite have what this module uses."""
     try:
         from llvmlite import binding as ll
         from numba.core import codegen
@@ -154,8 +154,8 @@ def _load(codegen, name, deps):
 
 
 def install():
-    """Install the late linking on numba's CPU code libraries (once; nothing where
-    ``supported()`` is false)."""
+    """Install the treatment of large callees on numba's CPU code libraries (once;
+    nothing where ``supported()`` is false)."""
     if not supported():
         return
     from llvmlite import binding as ll
