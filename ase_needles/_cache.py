@@ -35,9 +35,11 @@ PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))
 #: the sources compiled code is built from: folders and files of the package. Nothing
 #: under them imports the package's other modules (``tests/test_packaging.py`` checks),
 #: so compiled code cannot depend on those. ``errors.py`` holds no compiled code, but the
-#: models import it.
-COMPILED = ("engine", "models", "driving.py", "errors.py", "laws.py", "rng.py", "trig.py",
-            "vec.py")
+#: models import it. Nor does ``_codegen.py``, but it decides what a cache entry holds (a
+#: caller's entry carries its large callees' object code): after an edit of it no entry
+#: of the old form is loaded.
+COMPILED = ("engine", "models", "_codegen.py", "driving.py", "errors.py", "laws.py",
+            "rng.py", "trig.py", "vec.py")
 
 
 def compiled_sources():

@@ -96,8 +96,8 @@ def test_version_from_the_command_line():
 
 def test_compiled_sources_import_no_other_package_module():
     """What ``_cache.COMPILED`` leaves out of the stamp cannot reach compiled code (the
-    cache's own modules aside: ``_codegen`` changes how numba links a library, not
-    what it computes)."""
+    cache's own modules aside: ``_codegen`` changes how numba links and caches a
+    library, not what it computes; it is stamped all the same)."""
     machinery = {"ase_needles", "ase_needles._cache", "ase_needles._hooks",
                  "ase_needles._codegen"}
     allowed = set(machinery)
