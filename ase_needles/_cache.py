@@ -20,8 +20,9 @@ locator steps aside and numba's user-wide cache is used as before. With
 same way: ``benchmarks/bench_compile.py`` points it at an empty folder for a cold start.
 
 The locator is installed when numba is imported (``_hooks.after_import``), so
-``import ase_needles`` does not import numba itself; with it ``_codegen``'s late linking
-of large callees, which changes how a library is put together, not what it computes.
+``import ase_needles`` does not import numba itself; with it ``_codegen``, which makes a
+large callee's machine code once and has its callers' cache entries carry it: it
+changes how a library is put together and cached, not what it computes.
 """
 
 import functools
@@ -34,9 +35,11 @@ PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))
 #: the sources compiled code is built from: folders and files of the package. Nothing
 #: under them imports the package's other modules (``tests/test_packaging.py`` checks),
 #: so compiled code cannot depend on those. ``errors.py`` holds no compiled code, but the
-#: models import it.
-COMPILED = ("engine", "models", "driving.py", "errors.py", "laws.py", "rng.py", "trig.py",
-            "vec.py")
+#: models import it. Nor does ``_codegen.py``, but it decides what a cache entry holds (a
+#: caller's entry carries its large callees' object code): after an edit of it no entry
+#: of the old form is loaded.
+COMPILED = ("engine", "models", "_codegen.py", "driving.py", "errors.py", "laws.py",
+            "rng.py", "trig.py", "vec.py")
 
 
 def compiled_sources():
@@ -144,7 +147,7 @@ def _install_locator():
 
     impl._locator_classes.insert(0, PackageSourcesLocator)
     _lock_saves(caching.IndexDataCacheFile)
-    # and the late linking of the large compiled callees (``_codegen``)
+    # and the large compiled callees' machine code made once (``_codegen``)
     from . import _codegen
 
     _codegen.install()
