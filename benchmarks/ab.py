@@ -36,6 +36,9 @@ import time
 #: name: (builder, its arguments, restitution, warm-up collisions per particle, collisions
 #: per turn); the scenes of ``bench_engine.py``
 SCENES = {
+    # the needles of peers.py's growth, 10^3 -> 10^5: with "needles-1e5", the ratio of
+    # their B/A is what a change does to the growth of the cost per collision
+    "needles-1e3": ("needle_gas", dict(n=1_000, density=0.72, seed=1), 0.8, 2, 2500),
     "needles": ("needle_gas", dict(n=10_000, density=0.72, seed=1), 0.8, 2, 2500),
     "needles-1e5": ("needle_gas", dict(n=100_000, density=0.72, seed=1), 0.8, 0.2, 2500),
     "dense": ("needle_gas", dict(n=20_000, side=12.0, seed=1), 0.9, 1, 1000),

@@ -351,13 +351,14 @@ def _replay(p, bk, law, boundary, ev_i, ev_j, ev_kind, ev_t, ahead, tree_on, par
         kind = ev_kind[k]
         if kind == CROSSING:
             if crossing_search:
-                loop._predict(p, bk, boundary, i, t, bk.cross_dir[i], tree_on)
+                loop._predict(p, bk, boundary, i, t, np.int64(bk.cross_dir[i]), tree_on,
+                              None)
             else:
                 _move_across(p, bk, boundary, i, t, tree_on)
             continue
         if kind == REPREDICT:
             if own_search:
-                loop._predict(p, bk, boundary, i, t, np.int64(-1), tree_on)
+                loop._predict(p, bk, boundary, i, t, np.int64(-1), tree_on, None)
             else:
                 move_to(p, i, t)
                 _no_search(p, bk, boundary, i, t, tree_on)
@@ -381,11 +382,11 @@ def _replay(p, bk, law, boundary, ev_i, ev_j, ev_kind, ev_t, ahead, tree_on, par
         if st.horizon > 0.0 and st.energy < 0.5 * st.horizon_energy:
             loop.rebase_horizon(p, bk)
         if own_search:
-            loop._predict(p, bk, boundary, i, t, np.int64(-1), tree_on)
+            loop._predict(p, bk, boundary, i, t, np.int64(-1), tree_on, None)
         else:
             _no_search(p, bk, boundary, i, t, tree_on)
         if partner_search:
-            loop._predict(p, bk, boundary, j, t, np.int64(-1), tree_on)
+            loop._predict(p, bk, boundary, j, t, np.int64(-1), tree_on, None)
         else:
             _no_search(p, bk, boundary, j, t, tree_on)
     loop.synchronise(p, bk, ev_t[m - 1])

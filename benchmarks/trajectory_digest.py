@@ -11,7 +11,10 @@ same digests; a change of arithmetic in general does not.
 Lees-Edwards boundaries at ``shear_rate=0`` (at rest) and, for white noise with a fixed
 kick rate, at a finite shear rate.
 
-Run:  python benchmarks/trajectory_digest.py [--collisions 4000] [--driven]
+``--large`` adds scenes of 8,000 needles and spheres, run for four times as many
+collisions: large enough for the relabelling and the prefetching of the event loop.
+
+Run:  python benchmarks/trajectory_digest.py [--collisions 4000] [--driven] [--large]
 """
 
 import argparse
@@ -54,12 +57,20 @@ DRIVEN = {
                                            driving=WhiteNoise(1.0, kick_rate=20.0,
                                                               seed=5))),
 }
+#: the large scenes of ``--large``: from ``engine.loop.PREFETCH_MIN_PARTICLES`` (4096) on
+#: the engine relabels the particles and prefetches, paths the small scenes never take
+LARGE = {
+    "needles 8000": (needle_gas, dict(n=8000, density=0.72, seed=3),
+                     dict(restitution=0.8)),
+    "spheres 8000": (sphere_gas, dict(n=8000, packing_fraction=0.3, seed=3),
+                     dict(restitution=0.9)),
+}
 ARRAYS = ("axis", "angular_velocity")
 
 
 def digest(name, collisions):
     """The scene's digest after ``collisions`` collisions (hex SHA-1)."""
-    build, kwargs, dyn_kwargs = {**SCENES, **DRIVEN}[name]
+    build, kwargs, dyn_kwargs = {**SCENES, **DRIVEN, **LARGE}[name]
     atoms = build(**kwargs)
     if dyn_kwargs.get("shear_rate"):
         atoms = add_shear_profile(atoms, dyn_kwargs["shear_rate"])
@@ -80,10 +91,14 @@ def main(argv=None):
     parser.add_argument("--collisions", type=int, default=4000)
     parser.add_argument("--driven", action="store_true",
                         help="add the driven scenes (DRIVEN)")
+    parser.add_argument("--large", action="store_true",
+                        help="add the large scenes (LARGE), at 4 times --collisions")
     args = parser.parse_args(argv)
     print(f"# {ase_needles.__file__}")
     for name in [*SCENES, *(DRIVEN if args.driven else ())]:
         print(f"{name:28s} {digest(name, args.collisions)}")
+    for name in LARGE if args.large else ():
+        print(f"{name:28s} {digest(name, 4 * args.collisions)}")
 
 
 if __name__ == "__main__":

@@ -179,22 +179,27 @@ class EventEngine:
         self.particles = model.pack(pos, vel, state)
         leaves = _next_pow2(max(n, 2))
         scan = n if model.deferred_search else 1
+        # labels, links and counters in 32 bits, kinds and directions in 8: the event
+        # bookkeeping of 10^5 needles is 7 MB instead of 14, beside the 13 MB of their
+        # state in a 32 MiB L3 (paired A/B: +5% collisions/s at 10^5 needles, none at
+        # 10^3; docs/performance.md, "The scaling gap"). A collision counter that wraps
+        # still compares equal only to itself
         a = carve({
-            "cell": (n, np.int64, 0),
-            "head": (int(np.prod(ncell)), np.int64, -1),
-            "nxt": (n, np.int64, -1),
-            "prv": (n, np.int64, -1),
+            "cell": (n, np.int32, 0),
+            "head": (int(np.prod(ncell)), np.int32, -1),
+            "nxt": (n, np.int32, -1),
+            "prv": (n, np.int32, -1),
             "coll_time": (n, np.float64, np.inf),
-            "coll_kind": (n, np.int64, int(EventKind.NO_EVENT)),
-            "coll_partner": (n, np.int64, -1),
-            "coll_pcount": (n, np.int64, 0),
+            "coll_kind": (n, np.int8, int(EventKind.NO_EVENT)),
+            "coll_partner": (n, np.int32, -1),
+            "coll_pcount": (n, np.int32, 0),
             "cross_time": (n, np.float64, np.inf),
-            "cross_dir": (n, np.int64, -1),
-            "coll_count": (n, np.int64, 0),
+            "cross_dir": (n, np.int8, -1),
+            "coll_count": (n, np.int32, 0),
             "tlast": (n, np.float64, -np.inf),
-            "last_partner": (n, np.int64, -1),
+            "last_partner": (n, np.int32, -1),
             "last_side": (n, np.float64, 0.0),
-            "tree": (2 * leaves, np.int64, 0),
+            "tree": (2 * leaves, np.int32, 0),
             "tree_time": (2 * leaves, np.float64, np.inf),
             "image": ((n, 3), np.int64, 0),
         })

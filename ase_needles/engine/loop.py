@@ -73,7 +73,7 @@ def count_pair(tally, status):
 def scan_cell(p, bk, i, c, shift, now, best, partner, kind, tally):
     """Earliest contact before ``best`` of ``i`` with the particles of cell ``c`` (image
     ``+shift``); returns the updated ``(best, partner, kind, tally)``."""
-    j = bk.head[c]
+    j = np.int64(bk.head[c])
     while j >= 0:
         if j != i:
             t, status = pair_time(p, bk, i, j, shift, now, best)
@@ -86,7 +86,7 @@ def scan_cell(p, bk, i, c, shift, now, best, partner, kind, tally):
                 else:
                     partner = j
                     kind = EventKind.COLLISION
-        j = bk.nxt[j]
+        j = np.int64(bk.nxt[j])
     return best, partner, kind, tally
 
 
@@ -318,8 +318,8 @@ def _predict(p, bk, boundary, i, now, direction, update_tree, shear):
                 full = True
         cell_remove(bk, i)
         cell_insert(bk, i, cell_flat(bk, cx, cy, cz))
-        partner = bk.coll_partner[i]
-        kind = bk.coll_kind[i]
+        partner = np.int64(bk.coll_partner[i])
+        kind = np.int64(bk.coll_kind[i])
         if kind == EventKind.COLLISION and bk.coll_count[partner] != bk.coll_pcount[i]:
             bk.counters[0].invalidated += 1  # and predict in full
         elif not full:
@@ -416,7 +416,8 @@ def predict(p, bk, boundary, i, now, update_tree=True):
 def cross(p, bk, boundary, i, now):
     """Move ``i`` into the next cell and search only the layer of cells that the move
     brings into reach (``_predict``)."""
-    _predict(p, bk, boundary, i, now, bk.cross_dir[i], np.bool_(True), sheared(boundary))
+    _predict(p, bk, boundary, i, now, np.int64(bk.cross_dir[i]), np.bool_(True),
+             sheared(boundary))
 
 
 @njit(**JIT)
@@ -589,7 +590,7 @@ def advance(p, bk, law, driving, boundary, t_stop, collision_stop, max_events):
     ctr = bk.counters[0]
     st = bk.settings[0]
     for _ in range(max_events):
-        i = bk.tree[1]
+        i = np.int64(bk.tree[1])
         t = bk.tree_time[1]
         if driving is not None:
             t_drive = driving.state[0].next_time
@@ -615,7 +616,7 @@ def advance(p, bk, law, driving, boundary, t_stop, collision_stop, max_events):
             continue
         kind = bk.coll_kind[i]
         if kind == EventKind.COLLISION:
-            j = bk.coll_partner[i]
+            j = np.int64(bk.coll_partner[i])
             if bk.coll_count[j] != bk.coll_pcount[i]:
                 # the partner changed course since the prediction
                 ctr.invalidated += 1
@@ -656,7 +657,7 @@ def advance(p, bk, law, driving, boundary, t_stop, collision_stop, max_events):
                     driving.state[0].next_time -= t
                 return Status.REACHED_COLLISIONS
         elif has_walls(boundary) and kind == EventKind.WALL:
-            face = -2 - bk.coll_partner[i]
+            face = -2 - np.int64(bk.coll_partner[i])
             move_to(p, i, t)
             # TC model: a wall contact this soon after the particle's last collision is
             # elastic, as a pair's is
