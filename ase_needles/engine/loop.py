@@ -40,6 +40,7 @@ from .cells import (
     cell_remove,
     crossing,
     prefetch_cells,
+    wrap,
 )
 from .hooks import (
     collide,
@@ -538,6 +539,45 @@ def prefetch_event(p, bk, i):
     prefetch(bk.last_side, i)
 
 
+@njit(**JIT, inline="always")
+def prefetch_touches(bk, i):
+    """Start loading, all at once, what the event of ``i`` (the next one, its records in
+    cache) reads at addresses that only its records give: for a crossing, the links of
+    its neighbours in the old cell, the head of the new one and of the 9 cells of the new
+    layer, and the partner's collision counter that the staleness check reads; for a
+    collision, that counter. Left to the event, these misses come one after another
+    (each one's address waits for the one before it, or its use is behind a branch on
+    it)."""
+    partner = max(np.int64(bk.coll_partner[i]), 0)
+    prefetch(bk.coll_count, partner)
+    if not bk.cross_time[i] < bk.coll_time[i]:
+        return
+    prefetch(bk.nxt, max(np.int64(bk.prv[i]), 0))
+    prefetch(bk.prv, max(np.int64(bk.nxt[i]), 0))
+    d = np.int64(bk.cross_dir[i])
+    k = d // 2
+    step = 1 if d % 2 == 0 else -1
+    nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
+    cx, cy, cz = cell_coords(bk, bk.cell[i])
+    if k == 0:
+        cx = wrap(cx + step, nx)
+    elif k == 1:
+        cy = wrap(cy + step, ny)
+    else:
+        cz = wrap(cz + step, nz)
+    prefetch(bk.head, cell_flat(bk, cx, cy, cz))
+    # the new layer, one further along k (a wall's side wraps: a hint, no harm)
+    for a in range(-1, 2):
+        for b in range(-1, 2):
+            if k == 0:
+                c = cell_flat(bk, wrap(cx + step, nx), wrap(cy + a, ny), wrap(cz + b, nz))
+            elif k == 1:
+                c = cell_flat(bk, wrap(cx + a, nx), wrap(cy + step, ny), wrap(cz + b, nz))
+            else:
+                c = cell_flat(bk, wrap(cx + a, nx), wrap(cy + b, ny), wrap(cz + step, nz))
+            prefetch(bk.head, c)
+
+
 @njit(**JIT)
 def drive(p, bk, boundary, driving, t):
     """The drive event at ``t`` (``ase_needles.driving``): the particles it picks are
@@ -609,6 +649,7 @@ def advance(p, bk, law, driving, boundary, t_stop, collision_stop, max_events):
         st.event_time = t
         ctr.events += 1
         if _prefetching(bk):
+            prefetch_touches(bk, i)
             prefetch_event(p, bk, runner_up(bk))
         if bk.cross_time[i] < bk.coll_time[i]:
             ctr.crossings += 1
