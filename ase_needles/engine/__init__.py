@@ -179,11 +179,12 @@ class EventEngine:
         self.particles = model.pack(pos, vel, state)
         leaves = _next_pow2(max(n, 2))
         scan = n if model.deferred_search else 1
-        # labels, links and counters in 32 bits, kinds and directions in 8: the event
-        # bookkeeping of 10^5 needles is 7 MB instead of 14, beside the 13 MB of their
-        # state in a 32 MiB L3 (paired A/B: +5% collisions/s at 10^5 needles, none at
-        # 10^3; docs/performance.md, "The scaling gap"). A collision counter that wraps
-        # still compares equal only to itself
+        # labels, links and counters in 32 bits, kinds and directions in 8: the integer
+        # bookkeeping of 10^5 needles (cells, links, events, tree winners) is 4.6 MB
+        # instead of 10.4, and what an event touches 22.7 MB instead of 28.5 beside a
+        # 32 MiB L3 (paired A/B: +5% collisions/s at 10^5 needles, none at 10^3;
+        # docs/performance.md, "The scaling gap"). A collision counter that wraps still
+        # compares equal only to itself
         a = carve({
             "cell": (n, np.int32, 0),
             "head": (int(np.prod(ncell)), np.int32, -1),
