@@ -351,7 +351,8 @@ def _replay(p, bk, law, boundary, ev_i, ev_j, ev_kind, ev_t, ahead, tree_on, par
         kind = ev_kind[k]
         if kind == CROSSING:
             if crossing_search:
-                loop._predict(p, bk, boundary, i, t, bk.cross_dir[i], tree_on, sheared(boundary))
+                loop._predict(p, bk, boundary, i, t, np.int64(bk.cross_dir[i]), tree_on,
+                              sheared(boundary))
             else:
                 _move_across(p, bk, boundary, i, t, tree_on)
             continue

@@ -40,6 +40,7 @@ from .cells import (
     cell_remove,
     crossing,
     prefetch_cells,
+    wrap,
 )
 from .hooks import (
     collide,
@@ -73,7 +74,7 @@ def count_pair(tally, status):
 def scan_cell(p, bk, i, c, shift, now, best, partner, kind, tally):
     """Earliest contact before ``best`` of ``i`` with the particles of cell ``c`` (image
     ``+shift``); returns the updated ``(best, partner, kind, tally)``."""
-    j = bk.head[c]
+    j = np.int64(bk.head[c])
     while j >= 0:
         if j != i:
             t, status = pair_time(p, bk, i, j, shift, now, best)
@@ -86,7 +87,7 @@ def scan_cell(p, bk, i, c, shift, now, best, partner, kind, tally):
                 else:
                     partner = j
                     kind = EventKind.COLLISION
-        j = bk.nxt[j]
+        j = np.int64(bk.nxt[j])
     return best, partner, kind, tally
 
 
@@ -318,8 +319,8 @@ def _predict(p, bk, boundary, i, now, direction, update_tree, shear):
                 full = True
         cell_remove(bk, i)
         cell_insert(bk, i, cell_flat(bk, cx, cy, cz))
-        partner = bk.coll_partner[i]
-        kind = bk.coll_kind[i]
+        partner = np.int64(bk.coll_partner[i])
+        kind = np.int64(bk.coll_kind[i])
         if kind == EventKind.COLLISION and bk.coll_count[partner] != bk.coll_pcount[i]:
             bk.counters[0].invalidated += 1  # and predict in full
         elif not full:
@@ -416,7 +417,8 @@ def predict(p, bk, boundary, i, now, update_tree=True):
 def cross(p, bk, boundary, i, now):
     """Move ``i`` into the next cell and search only the layer of cells that the move
     brings into reach (``_predict``)."""
-    _predict(p, bk, boundary, i, now, bk.cross_dir[i], np.bool_(True), sheared(boundary))
+    _predict(p, bk, boundary, i, now, np.int64(bk.cross_dir[i]), np.bool_(True),
+             sheared(boundary))
 
 
 @njit(**JIT)
@@ -570,6 +572,45 @@ def record_collision(bk, i, j, vn, t):
     bk.last_partner[j] = i
 
 
+@njit(**JIT, inline="always")
+def prefetch_touches(bk, i):
+    """Start loading, all at once, what the event of ``i`` (the next one, its records in
+    cache) reads at addresses that only its records give: for a crossing, the links of
+    its neighbours in the old cell, the head of the new one and of the 9 cells of the new
+    layer, and the partner's collision counter that the staleness check reads; for a
+    collision, that counter. Left to the event, these misses come one after another
+    (each one's address waits for the one before it, or its use is behind a branch on
+    it)."""
+    partner = max(np.int64(bk.coll_partner[i]), 0)
+    prefetch(bk.coll_count, partner)
+    if not bk.cross_time[i] < bk.coll_time[i]:
+        return
+    prefetch(bk.nxt, max(np.int64(bk.prv[i]), 0))
+    prefetch(bk.prv, max(np.int64(bk.nxt[i]), 0))
+    d = np.int64(bk.cross_dir[i])
+    k = d // 2
+    step = 1 if d % 2 == 0 else -1
+    nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
+    cx, cy, cz = cell_coords(bk, bk.cell[i])
+    if k == 0:
+        cx = wrap(cx + step, nx)
+    elif k == 1:
+        cy = wrap(cy + step, ny)
+    else:
+        cz = wrap(cz + step, nz)
+    prefetch(bk.head, cell_flat(bk, cx, cy, cz))
+    # the new layer, one further along k (a wall's side wraps: a hint, no harm)
+    for a in range(-1, 2):
+        for b in range(-1, 2):
+            if k == 0:
+                c = cell_flat(bk, wrap(cx + step, nx), wrap(cy + a, ny), wrap(cz + b, nz))
+            elif k == 1:
+                c = cell_flat(bk, wrap(cx + a, nx), wrap(cy + step, ny), wrap(cz + b, nz))
+            else:
+                c = cell_flat(bk, wrap(cx + a, nx), wrap(cy + b, ny), wrap(cz + step, nz))
+            prefetch(bk.head, c)
+
+
 @njit(**JIT)
 def drive(p, bk, boundary, driving, t):
     """The drive event at ``t`` (``ase_needles.driving``): the particles it picks are
@@ -622,7 +663,7 @@ def advance(p, bk, law, driving, boundary, t_stop, collision_stop, max_events):
     ctr = bk.counters[0]
     st = bk.settings[0]
     for _ in range(max_events):
-        i = bk.tree[1]
+        i = np.int64(bk.tree[1])
         t = bk.tree_time[1]
         if driving is not None:
             t_drive = driving.state[0].next_time
@@ -638,6 +679,7 @@ def advance(p, bk, law, driving, boundary, t_stop, collision_stop, max_events):
         st.event_time = t
         ctr.events += 1
         if _prefetching(bk):
+            prefetch_touches(bk, i)
             prefetch_event(p, bk, runner_up(bk))
         if bk.cross_time[i] < bk.coll_time[i]:
             ctr.crossings += 1
@@ -645,7 +687,7 @@ def advance(p, bk, law, driving, boundary, t_stop, collision_stop, max_events):
             continue
         kind = bk.coll_kind[i]
         if kind == EventKind.COLLISION:
-            j = bk.coll_partner[i]
+            j = np.int64(bk.coll_partner[i])
             if bk.coll_count[j] != bk.coll_pcount[i]:
                 # the partner changed course since the prediction
                 ctr.invalidated += 1
@@ -673,7 +715,7 @@ def advance(p, bk, law, driving, boundary, t_stop, collision_stop, max_events):
                 reset_clock(p, bk, boundary, driving, t)
                 return Status.REACHED_COLLISIONS
         elif has_walls(boundary) and kind == EventKind.WALL:
-            face = -2 - bk.coll_partner[i]
+            face = -2 - np.int64(bk.coll_partner[i])
             move_to(p, i, t)
             # TC model: a wall contact this soon after the particle's last collision is
             # elastic, as a pair's is
