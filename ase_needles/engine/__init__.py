@@ -217,9 +217,10 @@ class EventEngine:
             scan_idx=np.zeros(scan, np.int64),
             scan_order=np.zeros(scan, np.int64),
             # columns (models.needles._defer): relative position (3), bound, end,
-            # partner's axis (3), start, relative velocity (3), partner's angular
-            # velocity (3) and length, whether the bound is a step taken
-            scan_val=np.zeros((scan, 17)),
+            # partner's axis (3), start, relative velocity (3), partner's rotation
+            # frame (3) and length, whether the bound is a step taken, the partner's
+            # |w|, |v|
+            scan_val=np.zeros((scan, 19)),
             **a,
         )
         self.book.counters[0]["collisions"] = collisions

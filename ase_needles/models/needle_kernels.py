@@ -49,6 +49,27 @@ def rotation_frame(u, w):
 
 
 @njit(**JIT)
+def spin(w):
+    """``(|w|, 1/|w|, w/|w|)`` of an angular velocity, zeros if it vanishes: what the
+    pair filters and searches read of a rod's rotation, computed once per rod and
+    prediction rather than once per pair and stage (``models.needles._pair_context``).
+    The same values, bit for bit, as ``rotation_frame`` and ``plane_window`` compute."""
+    wn = norm(w)
+    if wn == 0.0:
+        return 0.0, 0.0, (0.0, 0.0, 0.0)
+    inv = 1.0 / wn
+    return wn, inv, scale(inv, w)
+
+
+@njit(**JIT)
+def sweep(u, w, wn, inv):
+    """``p`` of ``rotation_frame`` from ``spin``'s ``|w|`` and ``1/|w|``, bit for bit."""
+    if wn == 0.0:
+        return (0.0, 0.0, 0.0)
+    return scale(inv, cross(w, u))
+
+
+@njit(**JIT)
 def rotate_axis(u, w, dt):
     """Axis after free rotation for a time ``dt``, renormalised against drift."""
     p, wn = rotation_frame(u, w)
@@ -299,27 +320,32 @@ def plane_window(r, v, u1, om1, u2, om2, length1, length2):
     Axes are taken as perpendicular to their angular velocities up to the 1e-9 that scene
     validation allows, and the slabs are widened by that much.
     """
+    w1, _, n1 = spin(om1)
+    w2, _, n2 = spin(om2)
+    return plane_window_spun(r, v, u1, om1, w1, n1, u2, om2, w2, n2, length1, length2)
+
+
+@njit(**JIT)
+def plane_window_spun(r, v, u1, om1, w1, n1, u2, om2, w2, n2, length1, length2):
+    """``plane_window`` with each rod's ``|w|`` and ``w/|w|`` given (``spin``)."""
     lo = -np.inf
     hi = np.inf
-    w1 = norm(om1)
-    w2 = norm(om2)
     slack = 1.0e-9 * (length1 + length2)
     if w1 > 0.0:
-        a, b = _rotation_slab(r, v, om1, w1, u2, om2, w2, length2, slack)
+        a, b = _rotation_slab(r, v, n1, u2, om2, w2, length2, slack)
         lo = max(lo, a)
         hi = min(hi, b)
     if w2 > 0.0:
-        a, b = _rotation_slab(r, v, om2, w2, u1, om1, w1, length1, slack)
+        a, b = _rotation_slab(r, v, n2, u1, om1, w1, length1, slack)
         lo = max(lo, a)
         hi = min(hi, b)
     return lo, hi
 
 
 @njit(**JIT)
-def _rotation_slab(r, v, om, w, u_other, om_other, w_other, length_other, slack):
-    """``plane_window``'s slab for one rod rotating at ``om`` (``|om| = w > 0``): the
+def _rotation_slab(r, v, n, u_other, om_other, w_other, length_other, slack):
+    """``plane_window``'s slab for one rod rotating about the unit vector ``n``: the
     times at which the other rod's centre is within its reach of the plane of rotation."""
-    n = scale(1.0 / w, om)
     if w_other > 0.0:
         c = dot(n, om_other) / w_other
         extent = 0.5 * length_other * math.sqrt(max(0.0, 1.0 - c * c))
@@ -386,9 +412,17 @@ def first_step(r, v, u1, om1, u2, om2, length1, length2, lo, ca_switch=CA_SWITCH
     so that the earliest contacts come first and cut the searches of the others short,
     or make them unnecessary.
     """
-    w1 = norm(om1)
-    w2 = norm(om2)
-    vmax = norm(v) + 0.5 * (length1 * w1 + length2 * w2)
+    p1, w1 = rotation_frame(u1, om1)
+    p2, w2 = rotation_frame(u2, om2)
+    return first_step_framed(r, v, norm(v), u1, p1, w1, u2, p2, w2, length1, length2, lo,
+                             ca_switch)
+
+
+@njit(**JIT)
+def first_step_framed(r, v, speed, u1, p1, w1, u2, p2, w2, length1, length2, lo, ca_switch):
+    """``first_step`` with the rotation frames (``rotation_frame``) and ``speed = |v|``
+    given: the engine computes the predicting rod's once per prediction."""
+    vmax = speed + 0.5 * (length1 * w1 + length2 * w2)
     if vmax == 0.0:
         return np.inf, False
     near = ca_switch * 0.5 * (length1 + length2)
@@ -396,8 +430,6 @@ def first_step(r, v, u1, om1, u2, om2, length1, length2, lo, ca_switch=CA_SWITCH
         # most pairs that get here overlap now: the axes are at hand, no trigonometry
         gap = segment_distance(r, u1, u2, 0.5 * length1, 0.5 * length2)
     else:
-        p1, w1 = rotation_frame(u1, om1)
-        p2, w2 = rotation_frame(u2, om2)
         a, b, _, _ = _axes_at(lo, u1, p1, w1, u2, p2, w2)
         gap = segment_distance(axpy(lo, v, r), a, b, 0.5 * length1, 0.5 * length2)
     if gap <= near:
@@ -421,12 +453,22 @@ def search_contact(r, v, u1, om1, u2, om2, length1, length2, lo, hi, graze,
     """
     if not lo < hi:
         return np.inf, 0
-    reach = 0.5 * (length1 + length2)
-
     p1, w1 = rotation_frame(u1, om1)
     p2, w2 = rotation_frame(u2, om2)
+    return search_framed(r, v, norm(v), u1, p1, w1, u2, p2, w2, length1, length2, lo, hi,
+                         graze, ca_steps, ca_switch, start)
+
+
+@njit(**JIT)
+def search_framed(r, v, speed, u1, p1, w1, u2, p2, w2, length1, length2, lo, hi, graze,
+                  ca_steps, ca_switch, start):
+    """``search_contact`` with the rotation frames (``rotation_frame``) and ``speed =
+    |v|`` given: the engine computes the predicting rod's once per prediction and the
+    partner's once per pair (``models.needles._pair_time``)."""
+    if not lo < hi:
+        return np.inf, 0
+    reach = 0.5 * (length1 + length2)
     wsum = w1 + w2
-    speed = norm(v)
     f2max = 2.0 * speed * wsum + reach * wsum * wsum
     min_step = graze * 0.5 * reach / (speed + reach * wsum + 1e-300)
 

@@ -78,9 +78,22 @@ def _move(p, i, t):
         p.tref[i] = t
 
 
-def _pair_time(p, bk, i, j, shift, now, horizon):
+def _pair_context(p, bk, i):
+    """What every pair of ``i``'s prediction reads of ``i`` (at ``now``): its axis and
+    angular velocity, ``|w|``, the frame ``p`` of its rotation and ``w/|w|``
+    (``nk.sweep``, ``nk.spin``), and its length; computed once per prediction, not once
+    per pair and stage (a square root and a division each time)."""
+    ui = row(p.axis, i)
+    wi = row(p.angular_velocity, i)
+    wn, inv, spin_axis = nk.spin(wi)
+    return ui, wi, nk.sweep(ui, wi, wn, inv), wn, spin_axis, p.length[i]
+
+
+def _pair_time(p, bk, i, j, shift, now, horizon, ctx):
+    ui, wi, pi, wni, ni, length_i = ctx
     r, v, dtj = relative(p, i, j, shift, now)
-    reach = 0.5 * (p.length[i] + p.length[j])
+    length_j = p.length[j]
+    reach = 0.5 * (length_i + length_j)
     span = horizon - now
     if nk.sphere_miss(r, v, reach, span):
         return np.inf, PairStatus.REJECTED  # the bounding spheres do not meet in time
@@ -88,11 +101,11 @@ def _pair_time(p, bk, i, j, shift, now, horizon):
     if not (t_in < span and t_out > 0.0):
         return np.inf, PairStatus.REJECTED
     wj = row(p.angular_velocity, j)
-    ui = row(p.axis, i)
-    wi = row(p.angular_velocity, i)
+    wnj, invj, nj = nk.spin(wj)
     # the planes of rotation, before any trigonometry (j's axis is only used if j does
     # not rotate, and then it is the same at every time)
-    t_a, t_b = nk.plane_window(r, v, ui, wi, row(p.axis, j), wj, p.length[i], p.length[j])
+    t_a, t_b = nk.plane_window_spun(r, v, ui, wi, wni, ni, row(p.axis, j), wj, wnj, nj,
+                                    length_i, length_j)
     lo = max(t_in, t_a)
     hi = min(t_out, t_b, span)
     partners = (bk.last_partner[i] == j and bk.last_partner[j] == i
@@ -102,12 +115,14 @@ def _pair_time(p, bk, i, j, shift, now, horizon):
         if not (lo < hi and hi > 0.0):
             return np.inf, PairStatus.REJECTED
         uj = nk.rotate_axis(row(p.axis, j), wj, dtj)
+        pj = nk.sweep(uj, wj, wnj, invj)
+        speed = norm(v)
         lo = max(lo, 0.0)
-        bound, stepped = nk.first_step(r, v, ui, wi, uj, wj, p.length[i], p.length[j],
-                                       lo, st.ca_switch)
+        bound, stepped = nk.first_step_framed(r, v, speed, ui, pi, wni, uj, pj, wnj,
+                                              length_i, length_j, lo, st.ca_switch)
         if bound < hi:
             # searched by finish_scan, earliest first
-            _defer(bk, j, r, v, lo, bound, stepped, hi, uj, wj, p.length[j])
+            _defer(bk, j, r, v, speed, lo, bound, stepped, hi, uj, pj, wnj, length_j)
         return np.inf, PairStatus.REJECTED
     # the pair that has just collided: its contact may persist, so the windows only
     # bound the search after the separation test
@@ -121,26 +136,27 @@ def _pair_time(p, bk, i, j, shift, now, horizon):
         # cleared the contact, or touch again at once if it is not parting
         start = nk.separation_start(
             r_c, v, nk.rotate_axis(ui, wi, tau_c), wi, nk.rotate_axis(uj, wj, tau_c), wj,
-            p.length[i], p.length[j], bk.last_side[i])
+            length_i, length_j, bk.last_side[i])
         if start < 0.0:
             return max(now, now + tau_c), PairStatus.SEARCHED
         if start == np.inf:
             # no rotation: f is linear, moves away for ever
             return np.inf, PairStatus.SEARCHED
         tau_start = max(0.0, tau_c + start)
-    tau, status = nk.search_contact(r, v, ui, wi, uj, wj, p.length[i], p.length[j],
-                                    max(lo, tau_start), hi, st.graze, st.ca_steps,
-                                    st.ca_switch)
+    tau, status = nk.search_framed(r, v, norm(v), ui, pi, wni, uj, nk.sweep(uj, wj, wnj, invj),
+                                   wnj, length_i, length_j, max(lo, tau_start), hi,
+                                   st.graze, st.ca_steps, st.ca_switch, -np.inf)
     return now + tau, PairStatus.UNDECIDED if status == 1 else PairStatus.SEARCHED
 
 
 @njit(**JIT, inline="always")
-def _defer(bk, j, r, v, lo, bound, stepped, hi, uj, wj, length_j):
+def _defer(bk, j, r, v, speed, lo, bound, stepped, hi, uj, pj, wnj, length_j):
     """Keep a needle pair for ``finish_scan``: partner, the search window ``[lo, hi)``
     relative to now, the time before which it cannot touch (``bound``) and whether it is
     the search's first step already taken (``first_step``), and what the search reads of
     the pair now: the relative position and velocity (of the partner's image, as
-    ``relative`` gave them), the partner's axis, angular velocity and length.
+    ``relative`` gave them) and its norm, the partner's axis, rotation frame
+    (``nk.sweep``), ``|w|`` and length.
 
     Kept rather than read again from the particle state, so that ``_search_deferred``
     is called with the scratch arrays and ``i``'s own state only: numba passes every
@@ -163,25 +179,28 @@ def _defer(bk, j, r, v, lo, bound, stepped, hi, uj, wj, length_j):
     val[k, 9] = v[0]
     val[k, 10] = v[1]
     val[k, 11] = v[2]
-    val[k, 12] = wj[0]
-    val[k, 13] = wj[1]
-    val[k, 14] = wj[2]
+    val[k, 12] = pj[0]
+    val[k, 13] = pj[1]
+    val[k, 14] = pj[2]
     val[k, 15] = length_j
     val[k, 16] = 1.0 if stepped else 0.0
+    val[k, 17] = wnj
+    val[k, 18] = speed
 
 
-def _finish_scan(p, bk, boundary, i, now, best, partner, kind, tally):
+def _finish_scan(p, bk, boundary, i, now, best, partner, kind, tally, ctx):
     if bk.scan_n[0] == 0:
         return best, partner, kind, tally
+    ui, _, pi, wni, _, length_i = ctx
     # a call with the scratch arrays and i's own state only (``_defer``)
     return _search_deferred(bk.scan_n, bk.scan_order, bk.scan_val, bk.scan_idx,
-                            bk.settings, row(p.axis, i), row(p.angular_velocity, i),
-                            p.length[i], now, best, partner, kind, tally)
+                            bk.settings, ui, pi, wni, length_i, now, best, partner, kind,
+                            tally)
 
 
 @njit(**JIT)
-def _search_deferred(scan_n, order, val, scan_idx, settings, ui, wi, length_i, now, best,
-                     partner, kind, tally):
+def _search_deferred(scan_n, order, val, scan_idx, settings, ui, pi, wni, length_i, now,
+                     best, partner, kind, tally):
     """Search the pairs that ``_pair_time`` kept for the end of the scan (``_defer``),
     earliest possible contact first; the updated ``(best, partner, kind, tally)``."""
     n = scan_n[0]
@@ -210,11 +229,12 @@ def _search_deferred(scan_n, order, val, scan_idx, settings, ui, wi, length_i, n
         # evaluation of the rods' distance of the ~11 a search makes); where it took
         # none, the rods are within the switch distance and the search on f starts
         stepped = val[k, 16] != 0.0 and ca_steps > 0
-        tau, status = nk.search_contact(
-            (val[k, 0], val[k, 1], val[k, 2]), (val[k, 9], val[k, 10], val[k, 11]), ui,
-            wi, (val[k, 5], val[k, 6], val[k, 7]), (val[k, 12], val[k, 13], val[k, 14]),
-            length_i, val[k, 15], val[k, 8], min(val[k, 4], best - now), graze,
-            ca_steps - 1 if stepped else 0, ca_switch, val[k, 3] if stepped else -np.inf)
+        tau, status = nk.search_framed(
+            (val[k, 0], val[k, 1], val[k, 2]), (val[k, 9], val[k, 10], val[k, 11]),
+            val[k, 18], ui, pi, wni, (val[k, 5], val[k, 6], val[k, 7]),
+            (val[k, 12], val[k, 13], val[k, 14]), val[k, 17], length_i, val[k, 15],
+            val[k, 8], min(val[k, 4], best - now), graze, ca_steps - 1 if stepped else 0,
+            ca_switch, val[k, 3] if stepped else -np.inf)
         searches += 1
         t = now + tau
         if status == 1:
@@ -349,7 +369,8 @@ def _wall_collide(p, bk, boundary, i, face, elastic):
     return 0.5 * (before - m * dot(v, v) - inertia * dot(w, w))
 
 
-KERNELS = SimpleNamespace(move_to=_move, pair_time=_pair_time, finish_scan=_finish_scan,
+KERNELS = SimpleNamespace(move_to=_move, pair_context=_pair_context, pair_time=_pair_time,
+                          finish_scan=_finish_scan,
                           kinetic_energy=kinetic_energy_with_spin,
                           collide={"smooth": _collide_smooth, "rough": _collide_rough},
                           wall_time=_wall_time, wall_collide=_wall_collide)
