@@ -221,7 +221,13 @@ def _search_deferred(scan_n, order, val, scan_idx, settings, ui, pi, wni, length
     ca_switch = st.ca_switch
     searches = 0
     undecided = 0
-    for q in range(n):
+    budget = ca_steps - 1  # what is left of conservative advancement after first_step's
+    q = 0
+    # the start and remaining budget of conservative advancement of the next pair, if
+    # it has been advanced alongside the one before it (``_advance_two``)
+    ahead = -np.inf
+    ahead_done = False
+    while q < n:
         k = order[q]
         if not now + val[k, 3] < best:
             break  # this and every later pair cannot touch before the time found
@@ -229,13 +235,32 @@ def _search_deferred(scan_n, order, val, scan_idx, settings, ui, pi, wni, length
         # evaluation of the rods' distance of the ~11 a search makes); where it took
         # none, the rods are within the switch distance and the search on f starts
         stepped = val[k, 16] != 0.0 and ca_steps > 0
+        start = val[k, 3] if stepped else -np.inf
+        steps = budget if stepped else 0
+        if ahead_done:
+            start = ahead
+            steps = 0
+            ahead_done = False
+        elif steps > 0 and q + 1 < n:
+            k2 = order[q + 1]
+            if val[k2, 16] != 0.0 and now + val[k2, 3] < best:
+                # two pairs advanced together: their chains of dependent steps overlap.
+                # The second's window is cut at the time found so far, perhaps later
+                # than after the first's search: it is only advanced further than
+                # needed (the steps are those of its own search, which stops at the
+                # first step at or past its window's end, see search_framed)
+                start, ahead = _advance_two(val, k, k2, ui, pi, wni, length_i,
+                                            min(val[k, 4], best - now),
+                                            min(val[k2, 4], best - now), budget, ca_switch)
+                steps = 0
+                ahead_done = True
         tau, status = nk.search_framed(
             (val[k, 0], val[k, 1], val[k, 2]), (val[k, 9], val[k, 10], val[k, 11]),
             val[k, 18], ui, pi, wni, (val[k, 5], val[k, 6], val[k, 7]),
             (val[k, 12], val[k, 13], val[k, 14]), val[k, 17], length_i, val[k, 15],
-            val[k, 8], min(val[k, 4], best - now), graze, ca_steps - 1 if stepped else 0,
-            ca_switch, val[k, 3] if stepped else -np.inf)
+            val[k, 8], min(val[k, 4], best - now), graze, steps, ca_switch, start)
         searches += 1
+        q += 1
         t = now + tau
         if status == 1:
             undecided += 1
@@ -249,6 +274,57 @@ def _search_deferred(scan_n, order, val, scan_idx, settings, ui, pi, wni, length
                 partner = scan_idx[k]
                 kind = EventKind.COLLISION
     return best, partner, kind, (tally[0], tally[1] + searches, tally[2] + undecided)
+
+
+@njit(**JIT, forceinline=True)
+def _advance_two(val, k1, k2, ui, pi, wni, length_i, hi1, hi2, steps, ca_switch):
+    """Conservative advancement of two deferred pairs (``_defer``) side by side, each
+    from its first step (``first_step``) for at most ``steps`` more steps: where each of
+    them gets to, as ``search_framed``'s first stage would, step for step (so that its
+    search on ``f`` can start there with no steps left; at or past ``hi`` it finds
+    nothing). One search's steps wait for each other (sines, a division, a square root,
+    a division by the speed bound); two searches' steps do not."""
+    r1 = (val[k1, 0], val[k1, 1], val[k1, 2])
+    v1 = (val[k1, 9], val[k1, 10], val[k1, 11])
+    u1 = (val[k1, 5], val[k1, 6], val[k1, 7])
+    p1 = (val[k1, 12], val[k1, 13], val[k1, 14])
+    w1 = val[k1, 17]
+    half1 = 0.5 * val[k1, 15]
+    vmax1 = val[k1, 18] + 0.5 * (length_i * wni + val[k1, 15] * w1)
+    near1 = ca_switch * (0.5 * (length_i + val[k1, 15]))
+    t1 = max(val[k1, 8], val[k1, 3])
+    r2 = (val[k2, 0], val[k2, 1], val[k2, 2])
+    v2 = (val[k2, 9], val[k2, 10], val[k2, 11])
+    u2 = (val[k2, 5], val[k2, 6], val[k2, 7])
+    p2 = (val[k2, 12], val[k2, 13], val[k2, 14])
+    w2 = val[k2, 17]
+    half2 = 0.5 * val[k2, 15]
+    vmax2 = val[k2, 18] + 0.5 * (length_i * wni + val[k2, 15] * w2)
+    near2 = ca_switch * (0.5 * (length_i + val[k2, 15]))
+    t2 = max(val[k2, 8], val[k2, 3])
+    half_i = 0.5 * length_i
+    on1 = t1 < hi1 and vmax1 > 0.0
+    on2 = t2 < hi2 and vmax2 > 0.0
+    for _ in range(steps):
+        if not (on1 or on2):
+            break
+        if on1:
+            a, b, _, _ = nk._axes_at(t1, ui, pi, wni, u1, p1, w1)
+            gap = nk.segment_distance(axpy(t1, v1, r1), a, b, half_i, half1)
+            if gap <= near1:
+                on1 = False
+            else:
+                t1 += (gap - 0.5 * near1) / vmax1
+                on1 = t1 < hi1
+        if on2:
+            a, b, _, _ = nk._axes_at(t2, ui, pi, wni, u2, p2, w2)
+            gap = nk.segment_distance(axpy(t2, v2, r2), a, b, half_i, half2)
+            if gap <= near2:
+                on2 = False
+            else:
+                t2 += (gap - 0.5 * near2) / vmax2
+                on2 = t2 < hi2
+    return t1, t2
 
 
 @njit(**JIT, inline="always")
