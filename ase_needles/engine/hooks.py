@@ -31,8 +31,7 @@ _KERNELS = {}
 
 
 def register_kernels(state_class, kernels):
-    """Make ``kernels`` (a namespace with ``move_to``, ``pair_context``, ``pair_time``,
-    ``finish_scan``,
+    """Make ``kernels`` (a namespace with ``move_to``, ``pair_time``, ``finish_scan``,
     ``kinetic_energy`` and ``collide``, a dict from a law's rule to a kernel) the hooks
     of the engine state ``state_class`` (``models.register`` calls this)."""
     _KERNELS[state_class] = kernels
@@ -49,22 +48,16 @@ def move_to(p, i, t):
     """Advance particle ``i``'s reference state to time ``t`` (free flight)."""
 
 
-def pair_context(p, bk, i):
-    """What the model computes of ``i`` (at ``now``) once per prediction for every pair
-    of it (``pair_time``, ``finish_scan``): any value the model's kernels agree on,
-    opaque to the loop."""
-
-
-def pair_time(p, bk, i, j, shift, now, horizon, ctx):
+def pair_time(p, bk, i, j, shift, now, horizon):
     """Contact time of ``i`` (at ``now``) with ``j``'s image ``+shift`` before
-    ``horizon``, or ``inf``; and a ``PairStatus``. ``ctx``: ``pair_context``'s value.
+    ``horizon``, or ``inf``; and a ``PairStatus``.
 
     Nothing here writes to memory: a store in the loop over candidates (a counter) made
     every candidate reload the particle's own state (measured: +50% per sphere prediction).
     """
 
 
-def finish_scan(p, bk, boundary, i, now, best, partner, kind, tally, ctx):
+def finish_scan(p, bk, boundary, i, now, best, partner, kind, tally):
     """Complete a scan of cells for ``i``: search the pairs that ``pair_time`` deferred
     (with the relative position and velocity of the partner's image kept at defer time)
     and return the updated ``(best, partner, kind, tally)``."""
@@ -97,20 +90,15 @@ def _ov_move_to(p, i, t):
     return _kernels(p).move_to
 
 
-@overload(pair_context, jit_options=FORCE_INLINE)
-def _ov_pair_context(p, bk, i):
-    return _kernels(p).pair_context
-
-
 @overload(pair_time, jit_options=FORCE_INLINE)
-def _ov_pair_time(p, bk, i, j, shift, now, horizon, ctx):
+def _ov_pair_time(p, bk, i, j, shift, now, horizon):
     return _kernels(p).pair_time
 
 
 # not inlined: numba's IR inlining of the needles' version (it reassigns its arguments)
 # into the prediction lost the update of ``partner`` before it was stored, measured
 @overload(finish_scan, jit_options=JIT)
-def _ov_finish_scan(p, bk, boundary, i, now, best, partner, kind, tally, ctx):
+def _ov_finish_scan(p, bk, boundary, i, now, best, partner, kind, tally):
     return _kernels(p).finish_scan
 
 

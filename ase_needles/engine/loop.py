@@ -46,7 +46,6 @@ from .hooks import (
     finish_scan,
     kinetic_energy,
     move_to,
-    pair_context,
     pair_time,
     wall_collide,
     wall_time,
@@ -71,14 +70,13 @@ def count_pair(tally, status):
 
 
 @njit(**JIT, inline="always")
-def scan_cell(p, bk, i, c, shift, now, best, partner, kind, tally, ctx):
+def scan_cell(p, bk, i, c, shift, now, best, partner, kind, tally):
     """Earliest contact before ``best`` of ``i`` with the particles of cell ``c`` (image
-    ``+shift``); returns the updated ``(best, partner, kind, tally)``. ``ctx``: the
-    model's ``hooks.pair_context`` of ``i``."""
+    ``+shift``); returns the updated ``(best, partner, kind, tally)``."""
     j = bk.head[c]
     while j >= 0:
         if j != i:
-            t, status = pair_time(p, bk, i, j, shift, now, best, ctx)
+            t, status = pair_time(p, bk, i, j, shift, now, best)
             tally = count_pair(tally, status)
             if t < best:
                 best = t
@@ -170,8 +168,7 @@ def _shear_cap(boundary, bk, cy, now, best, kind):
 
 
 @njit(**JIT, inline="always")
-def _scan_face(p, bk, boundary, i, cx, y, z, sy, sz, now, best, partner, kind, tally,
-               ctx):
+def _scan_face(p, bk, boundary, i, cx, y, z, sy, sz, now, best, partner, kind, tally):
     """Scan the cells of row ``y`` (layer ``z``) across a gradient face (``sy``: the
     image's shift along y, ``+-L_y``) for ``i`` in column ``cx``.
 
@@ -204,7 +201,7 @@ def _scan_face(p, bk, boundary, i, cx, y, z, sy, sz, now, best, partner, kind, t
         m = c // nx
         best, partner, kind, tally = scan_cell(
             p, bk, i, cell_flat(bk, c - m * nx, y, z),
-            (m * lx + sgn * delta, sy, sz, sgn * u), now, best, partner, kind, tally, ctx)
+            (m * lx + sgn * delta, sy, sz, sgn * u), now, best, partner, kind, tally)
     return best, partner, kind, tally
 
 
@@ -328,8 +325,6 @@ def _predict(p, bk, boundary, i, now, direction, update_tree, shear):
         elif not full:
             layer = k
     tally = (0, 0, 0)
-    # what the model reads of i for every pair, once (its axis and spin are fixed here)
-    ctx = pair_context(p, bk, i)
     nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
     if layer < 0:
         best = now + search_horizon(bk.settings)
@@ -365,7 +360,7 @@ def _predict(p, bk, boundary, i, now, direction, update_tree, shear):
                 if shear is not None and sy != 0.0:
                     best, partner, kind, tally = _scan_face(
                         p, bk, boundary, i, cx, y, z, sy, sz, now, best, partner, kind,
-                        tally, ctx)
+                        tally)
                     continue
                 for dx in range(-1, 2):
                     x, sx, x_in = neighbour_cell(boundary, 0, cx, dx, nx, bk.box[0])
@@ -373,7 +368,7 @@ def _predict(p, bk, boundary, i, now, direction, update_tree, shear):
                         continue
                     best, partner, kind, tally = scan_cell(
                         p, bk, i, cell_flat(bk, x, y, z), image_shift(boundary, sx, sy, sz),
-                        now, best, partner, kind, tally, ctx)
+                        now, best, partner, kind, tally)
     else:
         best = bk.coll_time[i]
         lo = (step if k == 0 else -1, step if k == 1 else -1, step if k == 2 else -1)
@@ -398,9 +393,8 @@ def _predict(p, bk, boundary, i, now, direction, update_tree, shear):
                     continue
                 best, partner, kind, tally = scan_cell(
                     p, bk, i, cell_flat(bk, x, y, z), image_shift(boundary, sx, sy, sz), now,
-                    best, partner, kind, tally, ctx)
-    best, partner, kind, tally = finish_scan(p, bk, boundary, i, now, best, partner, kind,
-                                             tally, ctx)
+                    best, partner, kind, tally)
+    best, partner, kind, tally = finish_scan(p, bk, boundary, i, now, best, partner, kind, tally)
     _count(bk, tally)
     if layer < 0 or best < bk.coll_time[i]:
         _set_collision(bk, i, best, partner, kind)

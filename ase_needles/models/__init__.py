@@ -43,9 +43,9 @@ class ParticleModel:
     state_type : type
         The engine's named tuple of this model's particle arrays.
     kernels : object
-        The compiled loop's hooks (``engine.hooks``): ``move_to``, ``pair_context``,
-        ``pair_time``, ``finish_scan``, ``kinetic_energy`` and ``collide``, a dict from
-        a law's rule (``"smooth"``, ``"rough"``) to the collision kernel.
+        The compiled loop's hooks (``engine.hooks``): ``move_to``, ``pair_time``,
+        ``finish_scan``, ``kinetic_energy`` and ``collide``, a dict from a law's rule
+        (``"smooth"``, ``"rough"``) to the collision kernel.
     settings : dict
         Values of the engine's settings (``engine.state.SETTINGS``) this model's kernels
         read, e.g. the needle search's ``ca_steps``.

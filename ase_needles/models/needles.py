@@ -78,20 +78,9 @@ def _move(p, i, t):
         p.tref[i] = t
 
 
-def _pair_context(p, bk, i):
-    """What every pair of ``i``'s prediction reads of ``i`` (at ``now``): its axis and
-    angular velocity, ``|w|``, the frame ``p`` of its rotation and ``w/|w|``
-    (``nk.sweep``, ``nk.spin``), and its length; computed once per prediction, not once
-    per pair and stage (a square root and a division each time)."""
-    ui = row(p.axis, i)
-    wi = row(p.angular_velocity, i)
-    wn, inv, spin_axis = nk.spin(wi)
-    return ui, wi, nk.sweep(ui, wi, wn, inv), wn, spin_axis, p.length[i]
-
-
-def _pair_time(p, bk, i, j, shift, now, horizon, ctx):
-    ui, wi, pi, wni, ni, length_i = ctx
+def _pair_time(p, bk, i, j, shift, now, horizon):
     r, v, dtj = relative(p, i, j, shift, now)
+    length_i = p.length[i]
     length_j = p.length[j]
     reach = 0.5 * (length_i + length_j)
     span = horizon - now
@@ -100,7 +89,11 @@ def _pair_time(p, bk, i, j, shift, now, horizon, ctx):
     t_in, t_out = nk.window(r, v, reach)
     if not (t_in < span and t_out > 0.0):
         return np.inf, PairStatus.REJECTED
+    ui = row(p.axis, i)
+    wi = row(p.angular_velocity, i)
     wj = row(p.angular_velocity, j)
+    # each rod's |w|, w/|w| and rotation frame once for all the stages below
+    wni, invi, ni = nk.spin(wi)
     wnj, invj, nj = nk.spin(wj)
     # the planes of rotation, before any trigonometry (j's axis is only used if j does
     # not rotate, and then it is the same at every time)
@@ -114,6 +107,7 @@ def _pair_time(p, bk, i, j, shift, now, horizon, ctx):
     if not partners:
         if not (lo < hi and hi > 0.0):
             return np.inf, PairStatus.REJECTED
+        pi = nk.sweep(ui, wi, wni, invi)
         uj = nk.rotate_axis(row(p.axis, j), wj, dtj)
         pj = nk.sweep(uj, wj, wnj, invj)
         speed = norm(v)
@@ -143,9 +137,10 @@ def _pair_time(p, bk, i, j, shift, now, horizon, ctx):
             # no rotation: f is linear, moves away for ever
             return np.inf, PairStatus.SEARCHED
         tau_start = max(0.0, tau_c + start)
-    tau, status = nk.search_framed(r, v, norm(v), ui, pi, wni, uj, nk.sweep(uj, wj, wnj, invj),
-                                   wnj, length_i, length_j, max(lo, tau_start), hi,
-                                   st.graze, st.ca_steps, st.ca_switch, -np.inf)
+    tau, status = nk.search_framed(r, v, norm(v), ui, nk.sweep(ui, wi, wni, invi), wni, uj,
+                                   nk.sweep(uj, wj, wnj, invj), wnj, length_i, length_j,
+                                   max(lo, tau_start), hi, st.graze, st.ca_steps,
+                                   st.ca_switch, -np.inf)
     return now + tau, PairStatus.UNDECIDED if status == 1 else PairStatus.SEARCHED
 
 
@@ -188,10 +183,14 @@ def _defer(bk, j, r, v, speed, lo, bound, stepped, hi, uj, pj, wnj, length_j):
     val[k, 18] = speed
 
 
-def _finish_scan(p, bk, boundary, i, now, best, partner, kind, tally, ctx):
+def _finish_scan(p, bk, boundary, i, now, best, partner, kind, tally):
     if bk.scan_n[0] == 0:
         return best, partner, kind, tally
-    ui, _, pi, wni, _, length_i = ctx
+    ui = row(p.axis, i)
+    wi = row(p.angular_velocity, i)
+    wni, inv, _ = nk.spin(wi)
+    pi = nk.sweep(ui, wi, wni, inv)
+    length_i = p.length[i]
     # a call with the scratch arrays and i's own state only (``_defer``)
     return _search_deferred(bk.scan_n, bk.scan_order, bk.scan_val, bk.scan_idx,
                             bk.settings, ui, pi, wni, length_i, now, best, partner, kind,
@@ -445,8 +444,7 @@ def _wall_collide(p, bk, boundary, i, face, elastic):
     return 0.5 * (before - m * dot(v, v) - inertia * dot(w, w))
 
 
-KERNELS = SimpleNamespace(move_to=_move, pair_context=_pair_context, pair_time=_pair_time,
-                          finish_scan=_finish_scan,
+KERNELS = SimpleNamespace(move_to=_move, pair_time=_pair_time, finish_scan=_finish_scan,
                           kinetic_energy=kinetic_energy_with_spin,
                           collide={"smooth": _collide_smooth, "rough": _collide_rough},
                           wall_time=_wall_time, wall_collide=_wall_collide)

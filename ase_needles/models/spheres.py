@@ -53,17 +53,13 @@ def _move(p, i, t):
         p.tref[i] = t
 
 
-def _pair_context(p, bk, i):
-    return 0.0  # nothing of i's is worth computing once per prediction
-
-
-def _pair_time(p, bk, i, j, shift, now, horizon, ctx):
+def _pair_time(p, bk, i, j, shift, now, horizon):
     r, v, _ = relative(p, i, j, shift, now)
     tau = sk.contact_time(r, v, 0.5 * (p.diameter[i] + p.diameter[j]), 0.0, horizon - now)
     return now + tau, PairStatus.REJECTED
 
 
-def _finish_scan(p, bk, boundary, i, now, best, partner, kind, tally, ctx):
+def _finish_scan(p, bk, boundary, i, now, best, partner, kind, tally):
     return best, partner, kind, tally
 
 
@@ -178,13 +174,12 @@ def _no_rough_rule(p, bk, law, i, j, elastic):
     raise NotImplementedError  # refused before compilation (SphereModel.can_collide)
 
 
-KERNELS = SimpleNamespace(move_to=_move, pair_context=_pair_context, pair_time=_pair_time,
-                          finish_scan=_finish_scan,
+KERNELS = SimpleNamespace(move_to=_move, pair_time=_pair_time, finish_scan=_finish_scan,
                           kinetic_energy=_translational_energy,
                           collide={"smooth": _collide_smooth, "rough": _no_rough_rule},
                           wall_time=_wall_time, wall_collide=_wall_collide)
 SPINNING_KERNELS = SimpleNamespace(
-    move_to=_move, pair_context=_pair_context, pair_time=_pair_time, finish_scan=_finish_scan,
+    move_to=_move, pair_time=_pair_time, finish_scan=_finish_scan,
     kinetic_energy=common.kinetic_energy_with_spin,
     collide={"smooth": _collide_smooth, "rough": _collide_rough},
     wall_time=_wall_time, wall_collide=_wall_collide_spinning)
