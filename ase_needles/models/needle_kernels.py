@@ -478,6 +478,9 @@ def search_framed(r, v, speed, u1, p1, w1, u2, p2, w2, length1, length2, lo, hi,
     vmax = speed + 0.5 * (length1 * w1 + length2 * w2)
     if vmax == 0.0:
         return np.inf, 0  # neither moves relative to the other: nothing ever changes
+    # once per search: each step of conservative advancement waits for the one before,
+    # and a division is four times a product's latency
+    inv_vmax = 1.0 / vmax
     near = ca_switch * reach
     t = max(lo, start)
     if t >= hi:
@@ -488,8 +491,9 @@ def search_framed(r, v, speed, u1, p1, w1, u2, p2, w2, length1, length2, lo, hi,
         if gap <= near:
             break
         # keep half the switch distance in hand: the distance of nearly parallel rods is
-        # taken as for parallel ones, off by about angle x length
-        t += (gap - 0.5 * near) / vmax
+        # taken as for parallel ones, off by about angle x length (and it covers the
+        # rounding of the reciprocal, a few 1e-16 of the step, many times over)
+        t += (gap - 0.5 * near) * inv_vmax
         if t >= hi:
             return np.inf, 0
     f, fp = _contact_function(t, r, v, u1, p1, w1, u2, p2, w2)

@@ -292,6 +292,7 @@ def _advance_two(val, k1, k2, ui, pi, wni, length_i, hi1, hi2, steps, ca_switch)
     vmax1 = val[k1, 18] + 0.5 * (length_i * wni + val[k1, 15] * w1)
     near1 = ca_switch * (0.5 * (length_i + val[k1, 15]))
     t1 = max(val[k1, 8], val[k1, 3])
+    inv1 = 1.0 / vmax1 if vmax1 > 0.0 else 0.0  # as search_framed's
     r2 = (val[k2, 0], val[k2, 1], val[k2, 2])
     v2 = (val[k2, 9], val[k2, 10], val[k2, 11])
     u2 = (val[k2, 5], val[k2, 6], val[k2, 7])
@@ -301,6 +302,7 @@ def _advance_two(val, k1, k2, ui, pi, wni, length_i, hi1, hi2, steps, ca_switch)
     vmax2 = val[k2, 18] + 0.5 * (length_i * wni + val[k2, 15] * w2)
     near2 = ca_switch * (0.5 * (length_i + val[k2, 15]))
     t2 = max(val[k2, 8], val[k2, 3])
+    inv2 = 1.0 / vmax2 if vmax2 > 0.0 else 0.0  # as search_framed's
     half_i = 0.5 * length_i
     on1 = t1 < hi1 and vmax1 > 0.0
     on2 = t2 < hi2 and vmax2 > 0.0
@@ -313,7 +315,7 @@ def _advance_two(val, k1, k2, ui, pi, wni, length_i, hi1, hi2, steps, ca_switch)
             if gap <= near1:
                 on1 = False
             else:
-                t1 += (gap - 0.5 * near1) / vmax1
+                t1 += (gap - 0.5 * near1) * inv1
                 on1 = t1 < hi1
         if on2:
             a, b, _, _ = nk._axes_at(t2, ui, pi, wni, u2, p2, w2)
@@ -321,7 +323,7 @@ def _advance_two(val, k1, k2, ui, pi, wni, length_i, hi1, hi2, steps, ca_switch)
             if gap <= near2:
                 on2 = False
             else:
-                t2 += (gap - 0.5 * near2) / vmax2
+                t2 += (gap - 0.5 * near2) * inv2
                 on2 = t2 < hi2
     return t1, t2
 
