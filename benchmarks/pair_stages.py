@@ -107,6 +107,7 @@ def main(argv=None):
     # counting wrappers around what search_contact's Python form calls
     originals = {name: getattr(nk, name) for name in
                  ("_axes_at", "_contact_function", "_refine", "_valid_contact")}
+    framed = nk.search_framed
     phase = ["main"]
 
     def counted(name, key):
@@ -158,6 +159,8 @@ def main(argv=None):
         if python_search:
             for name in originals:
                 setattr(nk, name, counted(name, name))
+            # search_contact's Python form calls search_framed: its Python form too
+            nk.search_framed = framed.py_func
         for bound, lo, hi, rt, vt, ui, wi, uj, wj, closed in waiting:
             if not bound < best:
                 break
@@ -175,6 +178,7 @@ def main(argv=None):
             best = min(best, tau)
         for name, f in originals.items():
             setattr(nk, name, f)
+        nk.search_framed = framed
         count["predictions finding a contact within the horizon"] += best < span
     print(f"{args.n} needles at n L^3 = 0.72 after one collision per particle; "
           f"{args.sample} full predictions, horizon {span:.3f}")
