@@ -10,6 +10,7 @@ from numba import njit
 
 from ..vec import JIT, prefetch
 from .boundaries import face_open
+from .hooks import prefetch_second
 
 
 @njit(**JIT, inline="always")
@@ -116,11 +117,11 @@ def prefetch_cells(p, bk, cx, cy, cz, lo, hi):
                 if two_lines:
                     prefetch(p.mass, h)
                 prefetch(bk.nxt, h)
-    if not two_lines:
-        return  # spheres: the second pass cost 11% (paired A/B, N = 32000)
-    # and, for needles, the second of each cell (a fifth of the candidates at
-    # n L^3 = 0.72): its index is in the line of nxt the pass above asked for; again
-    # without a branch on the data
+    if not prefetch_second(p):
+        return
+    # and, where the model asks for it (needles), the second of each cell (a fifth of
+    # the candidates at n L^3 = 0.72): its index is in the line of nxt the pass above
+    # asked for; again without a branch on the data
     for dz in range(lo[2], hi[2] + 1):
         z = wrap(cz + dz, nz)
         for dy in range(lo[1], hi[1] + 1):
@@ -129,4 +130,5 @@ def prefetch_cells(p, bk, cx, cy, cz, lo, hi):
                 h = max(bk.head[cell_flat(bk, wrap(cx + dx, nx), y, z)], 0)
                 s = max(bk.nxt[h], 0)
                 prefetch(p.pos, s)
-                prefetch(p.mass, s)
+                if two_lines:
+                    prefetch(p.mass, s)

@@ -85,6 +85,28 @@ def wall_collide(p, bk, boundary, i, face, elastic):
     the TC model); return the energy lost (negative: gained from a thermal wall)."""
 
 
+def prefetch_second(p):
+    """Whether the model's predictions also prefetch the second particle of each cell
+    (``cells.prefetch_cells``): a constant of the model's kernels (``prefetch_second``,
+    default ``False``), so the other models compile none of it (the spheres lost 5% to
+    a pass skipped at run time, 11% to one taken, in paired A/B runs)."""
+
+
+@overload(prefetch_second, jit_options=FORCE_INLINE)
+def _ov_prefetch_second(p):
+    if getattr(_kernels(p), "prefetch_second", False):
+        return _yes
+    return _no
+
+
+def _yes(p):
+    return True
+
+
+def _no(p):
+    return False
+
+
 @overload(move_to, jit_options=FORCE_INLINE)
 def _ov_move_to(p, i, t):
     return _kernels(p).move_to

@@ -449,7 +449,10 @@ def _wall_collide(p, bk, boundary, i, face, elastic):
 KERNELS = SimpleNamespace(move_to=_move, pair_time=_pair_time, finish_scan=_finish_scan,
                           kinetic_energy=kinetic_energy_with_spin,
                           collide={"smooth": _collide_smooth, "rough": _collide_rough},
-                          wall_time=_wall_time, wall_collide=_wall_collide)
+                          wall_time=_wall_time, wall_collide=_wall_collide,
+                          # a needle's prediction is long: the second particle of each
+                          # cell arrives in time (needles 10^5 +3.7% in a paired A/B)
+                          prefetch_second=True)
 
 # ---------------------------------------------------------------------------------------
 # the model
