@@ -80,19 +80,25 @@ def _move(p, i, t):
 
 def _pair_time(p, bk, i, j, shift, now, horizon):
     r, v, dtj = relative(p, i, j, shift, now)
-    reach = 0.5 * (p.length[i] + p.length[j])
+    length_i = p.length[i]
+    length_j = p.length[j]
+    reach = 0.5 * (length_i + length_j)
     span = horizon - now
     if nk.sphere_miss(r, v, reach, span):
         return np.inf, PairStatus.REJECTED  # the bounding spheres do not meet in time
     t_in, t_out = nk.window(r, v, reach)
     if not (t_in < span and t_out > 0.0):
         return np.inf, PairStatus.REJECTED
-    wj = row(p.angular_velocity, j)
     ui = row(p.axis, i)
     wi = row(p.angular_velocity, i)
+    wj = row(p.angular_velocity, j)
+    # each rod's |w|, w/|w| and rotation frame once for all the stages below
+    wni, invi, ni = nk.spin(wi)
+    wnj, invj, nj = nk.spin(wj)
     # the planes of rotation, before any trigonometry (j's axis is only used if j does
     # not rotate, and then it is the same at every time)
-    t_a, t_b = nk.plane_window(r, v, ui, wi, row(p.axis, j), wj, p.length[i], p.length[j])
+    t_a, t_b = nk.plane_window_spun(r, v, ui, wi, wni, ni, row(p.axis, j), wj, wnj, nj,
+                                    length_i, length_j)
     lo = max(t_in, t_a)
     hi = min(t_out, t_b, span)
     partners = (bk.last_partner[i] == j and bk.last_partner[j] == i
@@ -101,13 +107,16 @@ def _pair_time(p, bk, i, j, shift, now, horizon):
     if not partners:
         if not (lo < hi and hi > 0.0):
             return np.inf, PairStatus.REJECTED
+        pi = nk.sweep(ui, wi, wni, invi)
         uj = nk.rotate_axis(row(p.axis, j), wj, dtj)
+        pj = nk.sweep(uj, wj, wnj, invj)
+        speed = norm(v)
         lo = max(lo, 0.0)
-        bound, stepped = nk.first_step(r, v, ui, wi, uj, wj, p.length[i], p.length[j],
-                                       lo, st.ca_switch)
+        bound, stepped = nk.first_step_framed(r, v, speed, ui, pi, wni, uj, pj, wnj,
+                                              length_i, length_j, lo, st.ca_switch)
         if bound < hi:
             # searched by finish_scan, earliest first
-            _defer(bk, j, r, v, lo, bound, stepped, hi, uj, wj, p.length[j])
+            _defer(bk, j, r, v, speed, lo, bound, stepped, hi, uj, pj, wnj, length_j)
         return np.inf, PairStatus.REJECTED
     # the pair that has just collided: its contact may persist, so the windows only
     # bound the search after the separation test
@@ -121,26 +130,28 @@ def _pair_time(p, bk, i, j, shift, now, horizon):
         # cleared the contact, or touch again at once if it is not parting
         start = nk.separation_start(
             r_c, v, nk.rotate_axis(ui, wi, tau_c), wi, nk.rotate_axis(uj, wj, tau_c), wj,
-            p.length[i], p.length[j], bk.last_side[i])
+            length_i, length_j, bk.last_side[i])
         if start < 0.0:
             return max(now, now + tau_c), PairStatus.SEARCHED
         if start == np.inf:
             # no rotation: f is linear, moves away for ever
             return np.inf, PairStatus.SEARCHED
         tau_start = max(0.0, tau_c + start)
-    tau, status = nk.search_contact(r, v, ui, wi, uj, wj, p.length[i], p.length[j],
-                                    max(lo, tau_start), hi, st.graze, st.ca_steps,
-                                    st.ca_switch)
+    tau, status = nk.search_framed(r, v, norm(v), ui, nk.sweep(ui, wi, wni, invi), wni, uj,
+                                   nk.sweep(uj, wj, wnj, invj), wnj, length_i, length_j,
+                                   max(lo, tau_start), hi, st.graze, st.ca_steps,
+                                   st.ca_switch, -np.inf)
     return now + tau, PairStatus.UNDECIDED if status == 1 else PairStatus.SEARCHED
 
 
 @njit(**JIT, inline="always")
-def _defer(bk, j, r, v, lo, bound, stepped, hi, uj, wj, length_j):
+def _defer(bk, j, r, v, speed, lo, bound, stepped, hi, uj, pj, wnj, length_j):
     """Keep a needle pair for ``finish_scan``: partner, the search window ``[lo, hi)``
     relative to now, the time before which it cannot touch (``bound``) and whether it is
     the search's first step already taken (``first_step``), and what the search reads of
     the pair now: the relative position and velocity (of the partner's image, as
-    ``relative`` gave them), the partner's axis, angular velocity and length.
+    ``relative`` gave them) and its norm, the partner's axis, rotation frame
+    (``nk.sweep``), ``|w|`` and length.
 
     Kept rather than read again from the particle state, so that ``_search_deferred``
     is called with the scratch arrays and ``i``'s own state only: numba passes every
@@ -163,25 +174,32 @@ def _defer(bk, j, r, v, lo, bound, stepped, hi, uj, wj, length_j):
     val[k, 9] = v[0]
     val[k, 10] = v[1]
     val[k, 11] = v[2]
-    val[k, 12] = wj[0]
-    val[k, 13] = wj[1]
-    val[k, 14] = wj[2]
+    val[k, 12] = pj[0]
+    val[k, 13] = pj[1]
+    val[k, 14] = pj[2]
     val[k, 15] = length_j
     val[k, 16] = 1.0 if stepped else 0.0
+    val[k, 17] = wnj
+    val[k, 18] = speed
 
 
 def _finish_scan(p, bk, boundary, i, now, best, partner, kind, tally):
     if bk.scan_n[0] == 0:
         return best, partner, kind, tally
+    ui = row(p.axis, i)
+    wi = row(p.angular_velocity, i)
+    wni, inv, _ = nk.spin(wi)
+    pi = nk.sweep(ui, wi, wni, inv)
+    length_i = p.length[i]
     # a call with the scratch arrays and i's own state only (``_defer``)
     return _search_deferred(bk.scan_n, bk.scan_order, bk.scan_val, bk.scan_idx,
-                            bk.settings, row(p.axis, i), row(p.angular_velocity, i),
-                            p.length[i], now, best, partner, kind, tally)
+                            bk.settings, ui, pi, wni, length_i, now, best, partner, kind,
+                            tally)
 
 
 @njit(**JIT)
-def _search_deferred(scan_n, order, val, scan_idx, settings, ui, wi, length_i, now, best,
-                     partner, kind, tally):
+def _search_deferred(scan_n, order, val, scan_idx, settings, ui, pi, wni, length_i, now,
+                     best, partner, kind, tally):
     """Search the pairs that ``_pair_time`` kept for the end of the scan (``_defer``),
     earliest possible contact first; the updated ``(best, partner, kind, tally)``."""
     n = scan_n[0]
@@ -202,7 +220,13 @@ def _search_deferred(scan_n, order, val, scan_idx, settings, ui, wi, length_i, n
     ca_switch = st.ca_switch
     searches = 0
     undecided = 0
-    for q in range(n):
+    budget = ca_steps - 1  # what is left of conservative advancement after first_step's
+    q = 0
+    # the start and remaining budget of conservative advancement of the next pair, if
+    # it has been advanced alongside the one before it (``_advance_two``)
+    ahead = -np.inf
+    ahead_done = False
+    while q < n:
         k = order[q]
         if not now + val[k, 3] < best:
             break  # this and every later pair cannot touch before the time found
@@ -210,12 +234,32 @@ def _search_deferred(scan_n, order, val, scan_idx, settings, ui, wi, length_i, n
         # evaluation of the rods' distance of the ~11 a search makes); where it took
         # none, the rods are within the switch distance and the search on f starts
         stepped = val[k, 16] != 0.0 and ca_steps > 0
-        tau, status = nk.search_contact(
-            (val[k, 0], val[k, 1], val[k, 2]), (val[k, 9], val[k, 10], val[k, 11]), ui,
-            wi, (val[k, 5], val[k, 6], val[k, 7]), (val[k, 12], val[k, 13], val[k, 14]),
-            length_i, val[k, 15], val[k, 8], min(val[k, 4], best - now), graze,
-            ca_steps - 1 if stepped else 0, ca_switch, val[k, 3] if stepped else -np.inf)
+        start = val[k, 3] if stepped else -np.inf
+        steps = budget if stepped else 0
+        if ahead_done:
+            start = ahead
+            steps = 0
+            ahead_done = False
+        elif steps > 0 and q + 1 < n:
+            k2 = order[q + 1]
+            if val[k2, 16] != 0.0 and now + val[k2, 3] < best:
+                # two pairs advanced together: their chains of dependent steps overlap.
+                # The second's window is cut at the time found so far, perhaps later
+                # than after the first's search: it is only advanced further than
+                # needed (the steps are those of its own search, which stops at the
+                # first step at or past its window's end, see search_framed)
+                start, ahead = _advance_two(val, k, k2, ui, pi, wni, length_i,
+                                            min(val[k, 4], best - now),
+                                            min(val[k2, 4], best - now), budget, ca_switch)
+                steps = 0
+                ahead_done = True
+        tau, status = nk.search_framed(
+            (val[k, 0], val[k, 1], val[k, 2]), (val[k, 9], val[k, 10], val[k, 11]),
+            val[k, 18], ui, pi, wni, (val[k, 5], val[k, 6], val[k, 7]),
+            (val[k, 12], val[k, 13], val[k, 14]), val[k, 17], length_i, val[k, 15],
+            val[k, 8], min(val[k, 4], best - now), graze, steps, ca_switch, start)
         searches += 1
+        q += 1
         t = now + tau
         if status == 1:
             undecided += 1
@@ -229,6 +273,59 @@ def _search_deferred(scan_n, order, val, scan_idx, settings, ui, wi, length_i, n
                 partner = scan_idx[k]
                 kind = EventKind.COLLISION
     return best, partner, kind, (tally[0], tally[1] + searches, tally[2] + undecided)
+
+
+@njit(**JIT, forceinline=True)
+def _advance_two(val, k1, k2, ui, pi, wni, length_i, hi1, hi2, steps, ca_switch):
+    """Conservative advancement of two deferred pairs (``_defer``) side by side, each
+    from its first step (``first_step``) for at most ``steps`` more steps: where each of
+    them gets to, as ``search_framed``'s first stage would, step for step (so that its
+    search on ``f`` can start there with no steps left; at or past ``hi`` it finds
+    nothing). One search's steps wait for each other (sines, a division, a square root,
+    a division by the speed bound); two searches' steps do not."""
+    r1 = (val[k1, 0], val[k1, 1], val[k1, 2])
+    v1 = (val[k1, 9], val[k1, 10], val[k1, 11])
+    u1 = (val[k1, 5], val[k1, 6], val[k1, 7])
+    p1 = (val[k1, 12], val[k1, 13], val[k1, 14])
+    w1 = val[k1, 17]
+    half1 = 0.5 * val[k1, 15]
+    vmax1 = val[k1, 18] + 0.5 * (length_i * wni + val[k1, 15] * w1)
+    near1 = ca_switch * (0.5 * (length_i + val[k1, 15]))
+    t1 = max(val[k1, 8], val[k1, 3])
+    inv1 = 1.0 / vmax1 if vmax1 > 0.0 else 0.0  # as search_framed's
+    r2 = (val[k2, 0], val[k2, 1], val[k2, 2])
+    v2 = (val[k2, 9], val[k2, 10], val[k2, 11])
+    u2 = (val[k2, 5], val[k2, 6], val[k2, 7])
+    p2 = (val[k2, 12], val[k2, 13], val[k2, 14])
+    w2 = val[k2, 17]
+    half2 = 0.5 * val[k2, 15]
+    vmax2 = val[k2, 18] + 0.5 * (length_i * wni + val[k2, 15] * w2)
+    near2 = ca_switch * (0.5 * (length_i + val[k2, 15]))
+    t2 = max(val[k2, 8], val[k2, 3])
+    inv2 = 1.0 / vmax2 if vmax2 > 0.0 else 0.0  # as search_framed's
+    half_i = 0.5 * length_i
+    on1 = t1 < hi1 and vmax1 > 0.0
+    on2 = t2 < hi2 and vmax2 > 0.0
+    for _ in range(steps):
+        if not (on1 or on2):
+            break
+        if on1:
+            a, b, _, _ = nk._axes_at(t1, ui, pi, wni, u1, p1, w1)
+            gap = nk.segment_distance(axpy(t1, v1, r1), a, b, half_i, half1)
+            if gap <= near1:
+                on1 = False
+            else:
+                t1 += (gap - 0.5 * near1) * inv1
+                on1 = t1 < hi1
+        if on2:
+            a, b, _, _ = nk._axes_at(t2, ui, pi, wni, u2, p2, w2)
+            gap = nk.segment_distance(axpy(t2, v2, r2), a, b, half_i, half2)
+            if gap <= near2:
+                on2 = False
+            else:
+                t2 += (gap - 0.5 * near2) * inv2
+                on2 = t2 < hi2
+    return t1, t2
 
 
 @njit(**JIT, inline="always")
@@ -352,7 +449,10 @@ def _wall_collide(p, bk, boundary, i, face, elastic):
 KERNELS = SimpleNamespace(move_to=_move, pair_time=_pair_time, finish_scan=_finish_scan,
                           kinetic_energy=kinetic_energy_with_spin,
                           collide={"smooth": _collide_smooth, "rough": _collide_rough},
-                          wall_time=_wall_time, wall_collide=_wall_collide)
+                          wall_time=_wall_time, wall_collide=_wall_collide,
+                          # a needle's prediction is long: the second particle of each
+                          # cell arrives in time (needles 10^5 +3.7% in a paired A/B)
+                          prefetch_second=True)
 
 # ---------------------------------------------------------------------------------------
 # the model
