@@ -283,49 +283,51 @@ def _advance_two(val, k1, k2, ui, pi, wni, length_i, hi1, hi2, steps, ca_switch)
     search on ``f`` can start there with no steps left; at or past ``hi`` it finds
     nothing). One search's steps wait for each other (sines, a division, a square root,
     a division by the speed bound); two searches' steps do not."""
-    r1 = (val[k1, 0], val[k1, 1], val[k1, 2])
-    v1 = (val[k1, 9], val[k1, 10], val[k1, 11])
-    u1 = (val[k1, 5], val[k1, 6], val[k1, 7])
-    p1 = (val[k1, 12], val[k1, 13], val[k1, 14])
-    w1 = val[k1, 17]
-    half1 = 0.5 * val[k1, 15]
-    vmax1 = val[k1, 18] + 0.5 * (length_i * wni + val[k1, 15] * w1)
-    near1 = ca_switch * (0.5 * (length_i + val[k1, 15]))
-    t1 = max(val[k1, 8], val[k1, 3])
-    inv1 = 1.0 / vmax1 if vmax1 > 0.0 else 0.0  # as search_framed's
-    r2 = (val[k2, 0], val[k2, 1], val[k2, 2])
-    v2 = (val[k2, 9], val[k2, 10], val[k2, 11])
-    u2 = (val[k2, 5], val[k2, 6], val[k2, 7])
-    p2 = (val[k2, 12], val[k2, 13], val[k2, 14])
-    w2 = val[k2, 17]
-    half2 = 0.5 * val[k2, 15]
-    vmax2 = val[k2, 18] + 0.5 * (length_i * wni + val[k2, 15] * w2)
-    near2 = ca_switch * (0.5 * (length_i + val[k2, 15]))
-    t2 = max(val[k2, 8], val[k2, 3])
-    inv2 = 1.0 / vmax2 if vmax2 > 0.0 else 0.0  # as search_framed's
+    r1, v1, u1, p1, w1, half1, near1, t1, inv1, on1 = _deferred_start(
+        val, k1, length_i, wni, hi1, ca_switch)
+    r2, v2, u2, p2, w2, half2, near2, t2, inv2, on2 = _deferred_start(
+        val, k2, length_i, wni, hi2, ca_switch)
     half_i = 0.5 * length_i
-    on1 = t1 < hi1 and vmax1 > 0.0
-    on2 = t2 < hi2 and vmax2 > 0.0
     for _ in range(steps):
         if not (on1 or on2):
             break
         if on1:
-            a, b, _, _ = nk._axes_at(t1, ui, pi, wni, u1, p1, w1)
-            gap = nk.segment_distance(axpy(t1, v1, r1), a, b, half_i, half1)
-            if gap <= near1:
-                on1 = False
-            else:
-                t1 += (gap - 0.5 * near1) * inv1
-                on1 = t1 < hi1
+            t1, on1 = _advance_step(t1, hi1, ui, pi, wni, half_i, r1, v1, u1, p1, w1, half1,
+                                    near1, inv1)
         if on2:
-            a, b, _, _ = nk._axes_at(t2, ui, pi, wni, u2, p2, w2)
-            gap = nk.segment_distance(axpy(t2, v2, r2), a, b, half_i, half2)
-            if gap <= near2:
-                on2 = False
-            else:
-                t2 += (gap - 0.5 * near2) * inv2
-                on2 = t2 < hi2
+            t2, on2 = _advance_step(t2, hi2, ui, pi, wni, half_i, r2, v2, u2, p2, w2, half2,
+                                    near2, inv2)
     return t1, t2
+
+
+@njit(**JIT, forceinline=True)
+def _deferred_start(val, k, length_i, wni, hi, ca_switch):
+    """What ``_advance_two`` reads of deferred pair ``k`` (``_defer``): its relative
+    position and velocity, the partner's axis, rotation frame and ``|w|``, half length,
+    the switch distance, where its advancement starts, ``1/v_max`` (as
+    ``search_framed``'s) and whether it has steps to take."""
+    r = (val[k, 0], val[k, 1], val[k, 2])
+    v = (val[k, 9], val[k, 10], val[k, 11])
+    u = (val[k, 5], val[k, 6], val[k, 7])
+    p = (val[k, 12], val[k, 13], val[k, 14])
+    w = val[k, 17]
+    vmax = val[k, 18] + 0.5 * (length_i * wni + val[k, 15] * w)
+    near = ca_switch * (0.5 * (length_i + val[k, 15]))
+    t = max(val[k, 8], val[k, 3])
+    inv = 1.0 / vmax if vmax > 0.0 else 0.0
+    return r, v, u, p, w, 0.5 * val[k, 15], near, t, inv, t < hi and vmax > 0.0
+
+
+@njit(**JIT, forceinline=True)
+def _advance_step(t, hi, ui, pi, wni, half_i, r, v, u, p, w, half, near, inv):
+    """One step of conservative advancement of a deferred pair from ``t``: the new time
+    and whether the pair steps on (not yet within ``near``, still before ``hi``)."""
+    a, b, _, _ = nk._axes_at(t, ui, pi, wni, u, p, w)
+    gap = nk.segment_distance(axpy(t, v, r), a, b, half_i, half)
+    if gap <= near:
+        return t, False
+    t += (gap - 0.5 * near) * inv
+    return t, t < hi
 
 
 @njit(**JIT, inline="always")
