@@ -100,8 +100,10 @@ def _start(tree, spec, cpu):
     return proc
 
 
-def _turn(proc):
-    proc.stdin.write("go\n")
+def _turn(proc, message="go"):
+    """One turn of a worker: send it ``message`` (a line) and read its answer (a JSON
+    line)."""
+    proc.stdin.write(f"{message}\n")
     proc.stdin.flush()
     line = proc.stdout.readline()
     if not line:

@@ -28,7 +28,7 @@ import subprocess
 import sys
 import time
 
-from ab import SCENES
+from ab import SCENES, _turn
 
 
 def worker(scene, every, cpu, size=None):
@@ -69,15 +69,6 @@ def _start(tree, scene, every, cpu, size):
         cmd += ["--cpu", str(cpu)]
     return subprocess.Popen(cmd, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                             text=True, cwd=os.path.dirname(os.path.abspath(__file__)))
-
-
-def _turn(proc, chunk):
-    proc.stdin.write(f"{chunk}\n")
-    proc.stdin.flush()
-    line = proc.stdout.readline()
-    if not line:
-        raise RuntimeError("worker failed")
-    return json.loads(line)
 
 
 def one_round(args, n):
