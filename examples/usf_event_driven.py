@@ -63,11 +63,11 @@ def collision_time(number_density, T=1.0):
 
 
 def advance_to(engine, t):
-    """``engine.advance`` until the clock is at ``t``: one call stops after an event budget
-    (``Status.EVENT_BUDGET``) with the clock behind, and counters read then would
-    belong to an earlier time."""
-    while engine.advance(time=t) != eng.Status.REACHED_TIME:
-        pass
+    """``engine.advance`` to the clock at ``t`` (without ``max_events`` it goes on until
+    there: counters read after a call that stopped early would belong to an earlier
+    time)."""
+    status = engine.advance(time=t)
+    assert status == eng.Status.REACHED_TIME, status
 
 
 def event_driven(n, phi, e, seed, equilibrate, duration, samples_per_time=4):

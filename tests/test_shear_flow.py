@@ -28,9 +28,8 @@ def _blocks(x):
 
 
 def _advance_to(engine, t):
-    # one call stops after an event budget with the clock behind t: call until there
-    while engine.advance(time=t) != eng.Status.REACHED_TIME:
-        pass
+    # without max_events a call goes on until the clock is at t
+    assert engine.advance(time=t) == eng.Status.REACHED_TIME
 
 
 def _event_driven(n, phi, e, seed, a, equilibrate, duration):

@@ -54,6 +54,9 @@ RESORT_COLLISIONS_PER_PARTICLE = 2.0
 #: ``N``); beyond the cap the cells are made wider, which changes no motion
 MAX_CELLS_PER_PARTICLE = 32
 MIN_CELL_CAP = 2**15
+#: events in one call of the compiled loop when ``EventEngine.advance`` is to reach its
+#: stop (``max_events=None``); between two calls Python handles a Ctrl-C
+ADVANCE_CHUNK = 200_000
 
 
 def cell_grid(box, reach, n):
@@ -303,13 +306,59 @@ class EventEngine:
         c = self.book.counters[0]
         return {name: int(c[name]) for name in COUNTERS.names}
 
-    def advance(self, time=np.inf, collisions=None, max_events=200_000):
-        """Process events towards ``time`` (absolute) or a total collision count.
+    def advance(self, time=np.inf, collisions=None, max_events=None):
+        """Process events until the clock reaches ``time`` (absolute) or the collision
+        count reaches ``collisions``, whichever comes first.
 
-        Returns a ``Status``. On ``EVENT_BUDGET`` the state is consistent but not
-        synchronised; call again.
+        Parameters
+        ----------
+        time : float
+            Absolute time to stop at; ``inf``: no stop in time (then ``collisions`` or
+            ``max_events`` must be given).
+        collisions : int or None
+            Total collision count to stop at (the engine's ``collisions``, not a number
+            more).
+        max_events : int or None
+            ``None`` (default): go on in chunks of ``ADVANCE_CHUNK`` events until the
+            stop is reached, so that ``advance(time=t)`` leaves the clock at ``t``, as
+            an ASE ``run`` reaches its end. An integer: one budget of at most that many
+            events, after which the call returns ``Status.EVENT_BUDGET`` with the state
+            consistent but not synchronised and the clock behind the stop; call again
+            (or ``synchronise``). The dynamics runs in such budgets, to move its
+            progress bar, check for a collapse and let Ctrl-C in between.
+
+        Returns
+        -------
+        Status
+            ``REACHED_TIME`` (``self.time == time``), ``REACHED_COLLISIONS``
+            (synchronised at that collision), ``NO_MORE_EVENTS`` (nothing will ever
+            happen), or, only with an integer ``max_events``, ``EVENT_BUDGET``.
+
+        Raises
+        ------
+        ValueError
+            For ``max_events=None`` with neither a finite ``time`` nor ``collisions``:
+            such a call would run for ever.
+
+        Notes
+        -----
+        A ``KeyboardInterrupt`` between two chunks leaves the state as after an
+        ``EVENT_BUDGET``: ``synchronise`` hands it over.
         """
         stop = np.iinfo(np.int64).max if collisions is None else int(collisions)
+        if max_events is None:
+            if collisions is None and not np.isfinite(time):
+                raise ValueError("advance needs a finite time, a collision count or "
+                                 f"max_events (got time={time}, collisions=None)")
+            status = Status.EVENT_BUDGET
+            while status == Status.EVENT_BUDGET:
+                status = self._advance_budget(time, stop, ADVANCE_CHUNK)
+            return status
+        return self._advance_budget(time, stop, int(max_events))
+
+    def _advance_budget(self, time, stop, max_events):
+        """One call of the compiled loop (``loop.advance``): at most ``max_events``
+        events; the clock follows a stop reached."""
         status = Status(advance(self.particles, self.book, self.law, self.driving,
                                 self.boundary,
                                 time - self.clock, stop, max_events))
@@ -329,4 +378,4 @@ class EventEngine:
 
 __all__ = ["EventEngine", "Status", "EventKind", "PairStatus", "SETTINGS", "COUNTERS",
            "advance", "collision_time", "search_horizon", "spatial_order", "cell_grid",
-           "SORT_MIN_PARTICLES", "RESORT_COLLISIONS_PER_PARTICLE"]
+           "SORT_MIN_PARTICLES", "RESORT_COLLISIONS_PER_PARTICLE", "ADVANCE_CHUNK"]
