@@ -624,17 +624,75 @@ def find_peers(args):
     return found
 
 
+#: the line ``build_dynamo`` and ``build_edmd`` print first: the peer and the commit built
+BUILD_LINE = re.compile(r"^(?:DynamO|EDMD) ([0-9a-f]{7,40})\b", re.MULTILINE)
+
+
 def commit_of(path):
+    """The commit a peer's binary ``path`` was built from and where that was read, or
+    ``(None, None)``: the ``COMMIT`` file ``build_*`` writes (beside the binary or one
+    level up, in the build's root), else the build line in a log of the build beside the
+    root (``<root>.log``, as ``--build 2> <root>.log`` leaves it), else the git
+    directory of the root's sources."""
+    here = os.path.dirname(os.path.abspath(path))
+    for root in (here, os.path.dirname(here)):
+        try:
+            with open(os.path.join(root, "COMMIT")) as f:
+                return f.read().split()[0][:7], os.path.join(root, "COMMIT")
+        except (OSError, IndexError):
+            pass
+    for root in (here, os.path.dirname(here)):
+        log = root + ".log"
+        try:
+            with open(log, errors="replace") as f:
+                found = BUILD_LINE.search(f.read())
+        except OSError:
+            continue
+        if found:
+            return found.group(1)[:7], log
+    for root in (here, os.path.dirname(here)):
+        src = os.path.join(root, "src")
+        if os.path.exists(os.path.join(src, ".git")):
+            head = subprocess.run(["git", "-C", src, "rev-parse", "--short=7", "HEAD"],
+                                  capture_output=True, text=True)
+            if head.returncode == 0:
+                return head.stdout.strip(), src
+    return None, None
+
+
+def version_of(path):
+    """The package version a CMake build beside ``path`` declares (DynamO's
+    ``CPackConfig.cmake``), or ``None``."""
     try:
-        with open(os.path.join(os.path.dirname(path), "COMMIT")) as f:
-            return f.read().split()[0][:7]
+        with open(os.path.join(os.path.dirname(os.path.abspath(path)),
+                               "CPackConfig.cmake")) as f:
+            found = re.search(r'^set\(CPACK_PACKAGE_VERSION "([^"]+)"\)', f.read(),
+                              re.MULTILINE)
     except OSError:
-        pass
-    try:
-        with open(os.path.join(os.path.dirname(os.path.dirname(path)), "COMMIT")) as f:
-            return f.read().split()[0][:7]
-    except OSError:
-        return "?"
+        return None
+    return found.group(1) if found else None
+
+
+def provenance(path):
+    """What is known of the build of the binary ``path``: its commit (and where it was
+    read), its version, or that neither was recorded."""
+    commit, where = commit_of(path)
+    version = version_of(path)
+    parts = [f"commit {commit} (from {where})" if commit
+             else "commit not recorded (no COMMIT file, build log or git directory)"]
+    if version:
+        parts.append(f"version {version}")
+    return ", ".join(parts)
+
+
+def _short(path):
+    """A peer's build in a few words for the table's last line: its commit, else its
+    version and path."""
+    commit = commit_of(path)[0]
+    if commit:
+        return commit
+    version = version_of(path)
+    return f"{version + ' ' if version else ''}at {path} (commit not recorded)"
 
 
 # ---------------------------------------------------------------------------------------
@@ -869,7 +927,7 @@ def main(argv=None):
     print(header, flush=True)
     for peer in PEER_NAMES:
         if peer in peers:
-            print(f"{PEER_NAMES[peer]}: {peers[peer]} (commit {commit_of(peers[peer])})")
+            print(f"{PEER_NAMES[peer]}: {peers[peer]}; {provenance(peers[peer])}")
         else:
             print(f"{PEER_NAMES[peer]}: not found (see --help: --build, --peers-dir); "
                   "its rows are skipped")
@@ -913,7 +971,7 @@ def main(argv=None):
     if checks:
         lines += ["", "Physics check of the scene files, before timing:", ""]
         lines += [f"- {c}" for c in checks]
-    lines += ["", "Peers: " + "; ".join(f"{PEER_NAMES[p]} {commit_of(b)}"
+    lines += ["", "Peers: " + "; ".join(f"{PEER_NAMES[p]} {_short(b)}"
                                          for p, b in peers.items())]
     text = "\n".join(lines)
     print()

@@ -114,3 +114,27 @@ def test_edmd_reads_our_spheres(tmp_path):
     packing = float(out.split("Packing fraction      :")[1].split()[0])
     assert abs(kinetic - atoms.get_kinetic_energy() / len(atoms)) < 1e-6
     assert abs(packing - 0.3) < 1e-6
+
+
+def test_provenance_of_a_build_says_what_is_known(tmp_path):
+    """A peer built from a snapshot without a git directory: the commit comes from the
+    build's log (the line ``build_dynamo`` prints), the version from the CMake build;
+    with nothing recorded the line says so instead of a bare ``?``."""
+    build = tmp_path / "dynamo" / "build"
+    build.mkdir(parents=True)
+    binary = build / "dynarun"
+    binary.write_text("")
+    assert peers.commit_of(str(binary)) == (None, None)
+    assert "commit not recorded" in peers.provenance(str(binary))
+    assert "?" not in peers._short(str(binary)) and str(binary) in peers._short(str(binary))
+    (tmp_path / "dynamo.log").write_text(
+        "apt output\nDynamO 78d4ee1ff621cf40fae0632ae39d5fc48eca6bcc, stator 412aef6a: "
+        "building into x\nmake took 313 s\n")
+    (build / "CPackConfig.cmake").write_text('set(CPACK_PACKAGE_VERSION "1.7.1")\n')
+    assert peers.commit_of(str(binary)) == ("78d4ee1", str(tmp_path / "dynamo.log"))
+    assert peers.provenance(str(binary)) == (
+        f"commit 78d4ee1 (from {tmp_path / 'dynamo.log'}), version 1.7.1")
+    assert peers._short(str(binary)) == "78d4ee1"
+    # a COMMIT file, as build_dynamo writes it, comes first
+    (tmp_path / "dynamo" / "COMMIT").write_text("2d0c86293f7f stator 412aef6a\n")
+    assert peers.commit_of(str(binary))[0] == "2d0c862"
