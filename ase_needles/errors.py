@@ -7,6 +7,7 @@ which is both a ``TypeError`` (what it is) and a ``ValueError`` (so that code wr
 ``except ValueError`` around its input keeps catching every refusal).
 """
 
+import math
 import numbers
 
 import numpy as np
@@ -69,4 +70,31 @@ def integer(name, value, accepted="an integer"):
     return int(value)
 
 
-__all__ = ["InputTypeError", "type_name", "is_real", "real", "integer"]
+def require_positive(name, value):
+    """``value``, a positive finite number, as a float (else an error naming ``name``:
+    an ``InputTypeError`` for what is not one real number, strings and bools included,
+    a ``ValueError`` for a number out of range)."""
+    x = real(name, value, "a positive finite number")
+    if not (x > 0 and math.isfinite(x)):
+        raise ValueError(f"{name} must be positive and finite, got {value!r}")
+    return x
+
+
+def require_nonnegative(name, value):
+    """``value``, a non-negative finite number, as a float."""
+    x = real(name, value, "a non-negative finite number")
+    if not (x >= 0 and math.isfinite(x)):
+        raise ValueError(f"{name} must be non-negative and finite, got {value!r}")
+    return x
+
+
+def require_count(name, value):
+    """``value``, a positive whole number (a count: of particles, of points), as an int."""
+    n = integer(name, value, "a positive integer")
+    if n < 1:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    return n
+
+
+__all__ = ["InputTypeError", "type_name", "is_real", "real", "integer", "require_positive",
+           "require_nonnegative", "require_count"]

@@ -54,6 +54,7 @@ import math
 
 import numpy as np
 
+from .errors import InputTypeError, is_real, real, require_count, require_positive, type_name
 from .theory import contact_value
 
 #: eta_converged / eta_first_Sonine of elastic hard spheres (Chapman & Cowling, "The
@@ -62,47 +63,54 @@ from .theory import contact_value
 SONINE_VISCOSITY_FACTOR = 1.016034
 
 
-def _positive(name, value):
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a positive number, got {value!r}") from None
-    if not value > 0 or not math.isfinite(value):
-        raise ValueError(f"{name} must be positive and finite, got {value!r}")
-    return value
-
-
 def _restitution(e):
-    try:
-        e = float(e)
-    except (TypeError, ValueError):
-        raise ValueError(f"restitution must be a number in (0, 1], got {e!r}") from None
-    if not 0.0 < e <= 1.0:
+    x = real("restitution", e, "a number in (0, 1]")
+    if not 0.0 < x <= 1.0:
         raise ValueError(f"restitution must be in (0, 1], got {e!r}")
-    return e
+    return x
 
 
 def _packing(phi):
-    try:
-        phi = float(phi)
-    except (TypeError, ValueError):
-        raise ValueError(f"packing_fraction must be a number, got {phi!r}") from None
-    if not 0.0 <= phi < 0.74:
+    x = real("packing_fraction", phi, "a number in [0, 0.74)")
+    if not 0.0 <= x < 0.74:
         raise ValueError(f"packing_fraction must be in [0, 0.74), got {phi!r}")
-    return phi
+    return x
+
+
+def _second_moment(C):
+    """``C`` as a symmetric positive definite 3x3 float matrix, else an error naming
+    ``second_moment``."""
+    M = np.asarray(C)
+    if M.dtype.kind not in "iuf":
+        raise InputTypeError(f"second_moment must be a 3x3 matrix of real numbers, not "
+                             f"{type_name(C)}")
+    M = M.astype(np.float64)
+    if (M.shape != (3, 3) or not np.all(np.isfinite(M)) or not np.allclose(M, M.T)
+            or np.any(np.linalg.eigvalsh(M) <= 0)):
+        raise ValueError("second_moment must be a symmetric positive definite 3x3 matrix, "
+                         f"got {M.tolist()!r}")
+    return M
+
+
+def _shear_rate(a):
+    x = real("shear_rate", a, "a finite number")
+    if not math.isfinite(x):
+        raise ValueError(f"shear_rate must be finite, got {a!r}")
+    return x
 
 
 def _sonine_factor(sonine):
-    if sonine == "converged":
+    if isinstance(sonine, str) and sonine == "converged":
         return SONINE_VISCOSITY_FACTOR
-    if sonine == 1 or sonine == "first":
+    if (isinstance(sonine, str) and sonine == "first") or (is_real(sonine) and sonine == 1):
         return 1.0
     raise ValueError(f"sonine must be 'converged' or 'first' (or 1), got {sonine!r}")
 
 
 def number_density(packing_fraction, diameter=1.0):
     """``n = 6 phi / (pi sigma^3)``."""
-    return 6.0 * _packing(packing_fraction) / (math.pi * _positive("diameter", diameter) ** 3)
+    phi = _packing(packing_fraction)
+    return 6.0 * phi / (math.pi * require_positive("diameter", diameter) ** 3)
 
 
 def chapman_enskog_viscosity(T, *, diameter=1.0, mass=1.0, sonine="converged"):
@@ -122,9 +130,9 @@ def chapman_enskog_viscosity(T, *, diameter=1.0, mass=1.0, sonine="converged"):
     -------
     float
     """
-    T = _positive("T", T)
-    sigma = _positive("diameter", diameter)
-    m = _positive("mass", mass)
+    T = require_positive("T", T)
+    sigma = require_positive("diameter", diameter)
+    m = require_positive("mass", mass)
     return _sonine_factor(sonine) * 5.0 / (16.0 * sigma**2) * math.sqrt(m * T / math.pi)
 
 
@@ -144,9 +152,9 @@ def enskog_viscosity(T, *, packing_fraction, diameter=1.0, mass=1.0, sonine="con
     float
     """
     phi = _packing(packing_fraction)
+    f = _sonine_factor(sonine)
     eta1 = chapman_enskog_viscosity(T, diameter=diameter, mass=mass, sonine="first")
     chi = contact_value(phi)
-    f = _sonine_factor(sonine)
     return eta1 * (f * (1.0 + 1.6 * phi * chi) ** 2 / chi
                    + 768.0 / (25.0 * math.pi) * phi**2 * chi)
 
@@ -155,10 +163,11 @@ def viscosity_collision_frequency(T, *, number_density, diameter=1.0, mass=1.0):
     """``nu_0 = p / eta_1 = (16/5) n sigma^2 sqrt(pi T/m)``, the unit of shear rates here
     (``a* = a / nu_0``); ``4/5`` of the dilute collision frequency ``4 n sigma^2
     sqrt(pi T/m)``."""
-    n = _positive("number_density", number_density)
-    T = _positive("T", T)
-    return (16.0 / 5.0) * n * _positive("diameter", diameter) ** 2 * math.sqrt(
-        math.pi * T / _positive("mass", mass))
+    n = require_positive("number_density", number_density)
+    T = require_positive("T", T)
+    sigma = require_positive("diameter", diameter)
+    m = require_positive("mass", mass)
+    return (16.0 / 5.0) * n * sigma**2 * math.sqrt(math.pi * T / m)
 
 
 # ---------------------------------------------------------------------------------------
@@ -220,21 +229,23 @@ def usf_temperature(shear_rate, *, restitution, packing_fraction=None, number_de
     -------
     float
     """
-    a = _positive("shear_rate", shear_rate)
+    a = require_positive("shear_rate", shear_rate)
+    e = _restitution(restitution)
     n = _density(packing_fraction, number_density, diameter)
-    a_star = usf_reduced_shear_rate(restitution)
-    if a_star == 0.0:
+    sigma = require_positive("diameter", diameter)
+    m = require_positive("mass", mass)
+    if e == 1.0:
         raise ValueError("restitution=1: elastic spheres have no steady shear flow "
                          "without a thermostat")
-    sigma = _positive("diameter", diameter)
-    return _positive("mass", mass) / math.pi * (a / (3.2 * a_star * n * sigma**2)) ** 2
+    a_star = usf_reduced_shear_rate(e)
+    return m / math.pi * (a / (3.2 * a_star * n * sigma**2)) ** 2
 
 
 def _density(packing_fraction, number_density_, diameter):
     if (packing_fraction is None) == (number_density_ is None):
         raise ValueError("give exactly one of packing_fraction and number_density")
     if number_density_ is not None:
-        return _positive("number_density", number_density_)
+        return require_positive("number_density", number_density_)
     n = number_density(packing_fraction, diameter)
     if n == 0.0:
         raise ValueError("packing_fraction must be positive")
@@ -261,14 +272,18 @@ def usf_pressure_tensor(restitution, *, T=1.0, packing_fraction=None, number_den
     -------
     (3, 3) ndarray
     """
+    e = _restitution(restitution)
     if packing_fraction is None and number_density is None:
         n = 1.0
     else:
         n = _density(packing_fraction, number_density, diameter)
-    p = n * _positive("T", T)
-    beta = usf_beta(restitution)
-    z = usf_cooling_rate(restitution) / beta
-    a_star = usf_reduced_shear_rate(restitution)
+    p = n * require_positive("T", T)
+    # P / p depends on neither, but a bad one is a mistake all the same
+    require_positive("diameter", diameter)
+    require_positive("mass", mass)
+    beta = usf_beta(e)
+    z = usf_cooling_rate(e) / beta
+    a_star = usf_reduced_shear_rate(e)
     P = np.diag([1.0 + 2.0 * z, 1.0 - z, 1.0 - z]) * p
     P[0, 1] = P[1, 0] = -p * a_star / beta * (1.0 - z)
     return P
@@ -323,12 +338,10 @@ def gaussian_collision_moments(second_moment, restitution, *, number_density=1.0
         particle per unit time (mass 1).
     """
     e = _restitution(restitution)
-    C = np.asarray(second_moment, dtype=float)
-    if C.shape != (3, 3) or not np.allclose(C, C.T) or np.any(np.linalg.eigvalsh(C) <= 0):
-        raise ValueError("second_moment must be a symmetric positive definite 3x3 matrix")
-    sigma = _positive("diameter", diameter)
-    n = _positive("number_density", number_density)
-    u, w = _sphere_rule(int(order))
+    C = _second_moment(second_moment)
+    sigma = require_positive("diameter", diameter)
+    n = require_positive("number_density", number_density)
+    u, w = _sphere_rule(require_count("order", order))
     S = 2.0 * C
     s = np.einsum("ki,ij,kj->k", u, np.linalg.inv(S), u)
     M = np.einsum("k,ki,kj->ij", w / s**3, u, u) * 8.0 / (
@@ -356,6 +369,7 @@ def usf_gaussian_closure(restitution, *, order=48):
     from scipy.optimize import fsolve
 
     e = _restitution(restitution)
+    order = require_count("order", order)
     if e == 1.0:
         raise ValueError("restitution=1: elastic spheres have no steady shear flow "
                          "without a thermostat")
@@ -440,16 +454,12 @@ def enskog_gaussian_moments(second_moment, restitution, *, shear_rate, number_de
         Collisional-transfer pressure tensor.
     """
     e = _restitution(restitution)
-    C = np.asarray(second_moment, dtype=float)
-    if C.shape != (3, 3) or not np.allclose(C, C.T) or np.any(np.linalg.eigvalsh(C) <= 0):
-        raise ValueError("second_moment must be a symmetric positive definite 3x3 matrix")
-    a = float(shear_rate)
-    if not math.isfinite(a):
-        raise ValueError(f"shear_rate must be finite, got {shear_rate!r}")
-    n = _positive("number_density", number_density)
-    chi = _positive("contact_value", contact_value)
-    sigma = _positive("diameter", diameter)
-    k, w = _sphere_rule(int(order))
+    C = _second_moment(second_moment)
+    a = _shear_rate(shear_rate)
+    n = require_positive("number_density", number_density)
+    chi = require_positive("contact_value", contact_value)
+    sigma = require_positive("diameter", diameter)
+    k, w = _sphere_rule(require_count("order", order))
     q = k @ (2.0 * C)
     s2 = np.einsum("ki,ki->k", k, q)
     mu = a * sigma * k[:, 0] * k[:, 1]
@@ -483,10 +493,11 @@ def usf_enskog_gaussian(restitution, packing_fraction, *, order=48):
     from scipy.optimize import fsolve
 
     e = _restitution(restitution)
+    phi = _packing(packing_fraction)
+    order = require_count("order", order)
     if e == 1.0:
         raise ValueError("restitution=1: elastic spheres have no steady shear flow "
                          "without a thermostat")
-    phi = _packing(packing_fraction)
     if phi == 0.0:
         g = usf_gaussian_closure(e, order=order)
         return {"reduced_shear_rate": g["reduced_shear_rate"],

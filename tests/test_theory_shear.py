@@ -9,6 +9,7 @@ Monte Carlo tolerances are 4 standard errors estimated from the samples themselv
 (batch means); the seeds are fixed, so the tests are deterministic.
 """
 
+import inspect
 import math
 
 import numpy as np
@@ -17,6 +18,7 @@ from scipy.integrate import quad, solve_ivp
 from scipy.special import eval_genlaguerre
 
 from ase_needles import theory_shear as ts
+from ase_needles.errors import InputTypeError, require_positive
 from ase_needles.theory import contact_value
 
 BATCHES = 8
@@ -396,3 +398,87 @@ def test_enskog_gaussian_closure_limits():
 def test_bad_input_names_the_field(call, field):
     with pytest.raises(ValueError, match=field):
         call()
+
+
+#: (function, its good arguments, the field to spoil): every number of the public
+#: functions, by position or keyword
+_FIELDS = [
+    (ts.number_density, (0.1,), {}, "packing_fraction"),
+    (ts.number_density, (0.1,), {}, "diameter"),
+    (ts.chapman_enskog_viscosity, (1.0,), {}, "T"),
+    (ts.chapman_enskog_viscosity, (1.0,), {}, "mass"),
+    (ts.enskog_viscosity, (1.0,), {"packing_fraction": 0.1}, "packing_fraction"),
+    (ts.viscosity_collision_frequency, (1.0,), {"number_density": 1.0}, "number_density"),
+    (ts.usf_beta, (0.5,), {}, "restitution"),
+    (ts.usf_reduced_shear_rate, (0.5,), {}, "restitution"),
+    (ts.usf_temperature, (1.0,), {"restitution": 0.5, "number_density": 1.0}, "shear_rate"),
+    (ts.usf_temperature, (1.0,), {"restitution": 0.5, "number_density": 1.0}, "restitution"),
+    (ts.usf_temperature, (1.0,), {"restitution": 0.5, "number_density": 1.0}, "mass"),
+    (ts.usf_pressure_tensor, (0.5,), {}, "T"),
+    (ts.usf_pressure_tensor, (0.5,), {}, "mass"),
+    (ts.gaussian_collision_moments, (np.eye(3), 0.5), {}, "restitution"),
+    (ts.gaussian_collision_moments, (np.eye(3), 0.5), {}, "order"),
+    (ts.usf_gaussian_closure, (0.5,), {}, "order"),
+    (ts.enskog_gaussian_moments, (np.eye(3), 0.5),
+     {"shear_rate": 1.0, "number_density": 1.0}, "shear_rate"),
+    (ts.enskog_gaussian_moments, (np.eye(3), 0.5),
+     {"shear_rate": 1.0, "number_density": 1.0}, "contact_value"),
+    (ts.usf_enskog_gaussian, (0.5, 0.05), {}, "packing_fraction"),
+    (ts.usf_enskog_gaussian, (0.5, 0.05), {}, "order"),
+]
+def _spoil(function, args, kwargs, field, bad):
+    args, kwargs = list(args), dict(kwargs)
+    names = list(inspect.signature(function).parameters)
+    k = names.index(field)
+    if k < len(args):
+        args[k] = bad
+    else:
+        kwargs[field] = bad
+    return lambda: function(*args, **kwargs)
+
+
+@pytest.mark.parametrize("bad", ["0.5", True, None, np.array([0.5]), 0.5 + 0j],
+                         ids=["str", "bool", "None", "array", "complex"])
+@pytest.mark.parametrize("function, args, kwargs, field", _FIELDS,
+                         ids=[f"{f.__name__}-{field}" for f, _, _, field in _FIELDS])
+def test_a_number_of_the_wrong_type_is_refused_before_any_work(function, args, kwargs,
+                                                               field, bad, monkeypatch):
+    """Strings and bools are not numbers here (``float("0.5")`` and ``float(True)`` would
+    take them): the same ``InputTypeError`` as ``errors.require_positive``'s, naming the
+    field and what it got, raised before a quadrature or a solve starts."""
+    call = _spoil(function, args, kwargs, field, bad)
+
+    def work(*a, **k):
+        raise AssertionError("the work started before the inputs were checked")
+
+    monkeypatch.setattr(ts, "_sphere_rule", work)
+    with pytest.raises(InputTypeError, match=rf"^{field} must be .*, not {type(bad).__name__}"):
+        call()
+
+
+@pytest.mark.parametrize("function, args, kwargs, field",
+                         [f for f in _FIELDS if f[3] not in ("restitution", "packing_fraction",
+                                                              "order", "shear_rate")],
+                         ids=lambda x: getattr(x, "__name__", None))
+@pytest.mark.parametrize("bad", [0.0, -1.0, math.nan, math.inf])
+def test_positive_fields_say_what_require_positive_says(function, args, kwargs, field, bad):
+    call = _spoil(function, args, kwargs, field, bad)
+    with pytest.raises(ValueError) as got:
+        call()
+    with pytest.raises(ValueError) as expected:
+        require_positive(field, bad)
+    assert str(got.value) == str(expected.value)
+
+
+def test_one_sonine_order_is_the_integer_one_not_true():
+    assert ts.chapman_enskog_viscosity(1.0, sonine=1) == ts.chapman_enskog_viscosity(
+        1.0, sonine="first")
+    with pytest.raises(ValueError, match="sonine"):
+        ts.chapman_enskog_viscosity(1.0, sonine=True)
+
+
+def test_second_moment_of_strings_is_refused():
+    with pytest.raises(InputTypeError, match="second_moment must be a 3x3 matrix of real"):
+        ts.gaussian_collision_moments(np.eye(3).astype(str), 0.5)
+    with pytest.raises(ValueError, match="second_moment must be a symmetric positive"):
+        ts.gaussian_collision_moments(np.full((3, 3), np.nan), 0.5)

@@ -5,7 +5,17 @@ import math
 
 import numpy as np
 
-from ..errors import InputTypeError, integer, real, type_name
+# the models take the checks of single numbers from here (they live in ``errors``, which
+# the theory modules import without numba)
+from ..errors import (  # noqa: F401
+    InputTypeError,
+    integer,
+    real,
+    require_count,
+    require_nonnegative,
+    require_positive,
+    type_name,
+)
 from ..vec import dot, row
 
 #: tolerance for "unit" axes and "perpendicular" angular velocities
@@ -235,30 +245,6 @@ def check_finite(name, value, shape):
         i = int(np.argmax(~np.isfinite(value).reshape(len(value), -1).all(axis=1)))
         raise ValueError(f"{name} contains NaN or infinite values; particle {i} has "
                          f"{name} = {value[i].tolist()!r}")
-
-
-def require_positive(name, value):
-    """``value``, a positive finite number, as a float (else an error naming ``name``)."""
-    x = real(name, value, "a positive finite number")
-    if not (x > 0 and math.isfinite(x)):
-        raise ValueError(f"{name} must be positive and finite, got {value!r}")
-    return x
-
-
-def require_nonnegative(name, value):
-    """``value``, a non-negative finite number, as a float."""
-    x = real(name, value, "a non-negative finite number")
-    if not (x >= 0 and math.isfinite(x)):
-        raise ValueError(f"{name} must be non-negative and finite, got {value!r}")
-    return x
-
-
-def require_count(name, value):
-    """``value``, a positive whole number (of particles), as an int."""
-    n = integer(name, value, "a positive integer")
-    if n < 1:
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    return n
 
 
 def thermal_velocities(rng, n, mass, temperature):
