@@ -314,7 +314,9 @@ def _move_across(p, bk, boundary, i, t, tree_on):
 def _replay(p, bk, law, boundary, ev_i, ev_j, ev_kind, ev_t, ahead, tree_on, partner_search,
             partner_ahead, event_ahead, crossing_search, own_search):
     """The traced events again, from the state the trace started in, with the work of
-    ``loop.advance`` for each (the same calls), except what the flags take out:
+    ``loop.advance`` for each (the same calls, its prefetches included: the loads that
+    the event's own records address, ``loop.prefetch_touches``, and the likely next
+    event's, both only where the loop makes them), except what the flags take out:
 
     - ``tree_on`` False: no tree update (the next event comes from the trace, and the
       likely next event prefetched is the trace's next, as ``runner_up`` guesses it);
@@ -324,7 +326,7 @@ def _replay(p, bk, law, boundary, ev_i, ev_j, ev_kind, ev_t, ahead, tree_on, par
     - ``partner_ahead``: the state and records of the next collision's partner are
       prefetched one event or more ahead (``ahead[k]``: that partner, or -1);
     - ``event_ahead``: the next event's particle has all its records prefetched
-      (``_prefetch_all``) instead of ``runner_up``'s few;
+      (``_prefetch_all``) instead of ``runner_up``'s few, at every size (an oracle);
     - ``crossing_search`` False: a crossing moves the particle into its next cell
       without searching the new layer (``_move_across``);
     - ``own_search`` False: the particle of a collision or of a re-prediction does not
@@ -335,16 +337,20 @@ def _replay(p, bk, law, boundary, ev_i, ev_j, ev_kind, ev_t, ahead, tree_on, par
     """
     st = bk.settings[0]
     m = ev_i.shape[0]
+    # the loop prefetches only in scenes that outgrow the caches (``loop._prefetching``)
+    prefetching = loop._prefetching(bk)
     for k in range(m):
         i = ev_i[k]
         t = ev_t[k]
         st.event_time = t
+        if prefetching:
+            loop.prefetch_touches(bk, i)
         if event_ahead:
             if k + 1 < m:
                 _prefetch_all(p, bk, ev_i[k + 1])
-        elif tree_on:
+        elif prefetching and tree_on:
             loop.prefetch_event(p, bk, tree.runner_up(bk))
-        elif k + 1 < m:
+        elif prefetching and k + 1 < m:
             loop.prefetch_event(p, bk, ev_i[k + 1])
         if partner_ahead and ahead[k] >= 0:
             _prefetch_partner(p, bk, ahead[k])
