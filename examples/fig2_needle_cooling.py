@@ -19,9 +19,9 @@ runs warmer (``T_par/T_perp`` = 1.03-1.06 measured) and the gas dissipates a lit
 
 Wall time (2-core Xeon, one core used): full scene 1.16 million collisions in 25 s
 with sampling and the 210 MB trajectory (2026-12-15, ``docs/performance.md``);
-``--quick`` (``N = 2000``, same density) 27 s with an older engine (it also writes a
-42 MB trajectory), plus about half a minute of numba compilation on the very first run
-(``benchmarks/bench_compile.py``; about 1 s with the cache warm).
+``--quick`` (``N = 2000``, same density) 16 s on 2026-12-24 with the numba cache warm, at
+a load of 5-7 (it also writes a 42 MB trajectory), plus the numba compilation of the very
+first run (``benchmarks/bench_compile.py``, ``docs/performance.md``, "Cold start").
 
 Run:  python examples/fig2_needle_cooling.py [--quick] [--energy 1e-6] [--out fig2]
 """

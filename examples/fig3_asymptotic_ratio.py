@@ -27,7 +27,7 @@ rattling. It is off by default.)
 
 Writes ``<out>.png`` and prints a table. Wall time on a 2-core machine (two worker
 processes), from an empty results folder: ``--quick`` (``N = 500``, ``e = 0.5, 0.7,
-0.9``, 3 seeds: 36 runs) measured 188-209 s with other jobs sharing the cores; the
+0.9``, 3 seeds: 36 runs) measured 63 s on 2026-12-24 at a load of 5-7 (188-209 s with an older engine); the
 default (``N = 1000``, ``e = 0.5`` to ``0.9`` in steps of 0.1, 4 seeds: 80 runs) not
 measured, about 15 to 20 minutes by the per-run times of the quick grid. A rerun with
 complete results takes about 3 s.
@@ -55,7 +55,7 @@ DENSITY = 0.5
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true",
-                        help="N = 500, e = 0.5, 0.7, 0.9 and 3 seeds (about 3 minutes)")
+                        help="N = 500, e = 0.5, 0.7, 0.9 and 3 seeds (about a minute)")
     parser.add_argument("--n", type=int, default=None, help="needles per run (default 1000)")
     parser.add_argument("--seeds", type=int, default=None,
                         help="independent runs per point (default 4; --quick 3)")

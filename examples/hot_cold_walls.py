@@ -18,7 +18,7 @@ of the velocities that a heat flux brings at these Knudsen numbers (box ~ 3 mean
 paths). The slabs at the walls hold the layer no centre reaches (a radius, or
 ``L |u_z| / 2``), so their density over the slab's volume is lower.
 Writes ``<out>.png`` (``docs/walls_profiles.png``) and prints the profiles. Wall time:
-about 25 s (``--quick``: 12 s), plus numba compilation on the first run.
+about 25 s (``--quick``: 38 s on 2026-12-24 at a load of 5-7), plus numba compilation on the first run.
 
 Run:  python examples/hot_cold_walls.py [--quick] [--out walls_profiles]
 """

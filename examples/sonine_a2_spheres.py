@@ -20,7 +20,7 @@ seeds, samples at 6..16 collisions per particle: about 2 minutes per ``e`` on on
 first-order formula by a Monte Carlo evaluation of the linearised Sonine condition
 (plain NumPy, independent of the package; about a minute).
 
-``--quick``: 2000 spheres and 4 seeds (about 1-2 minutes). Writes ``<out>.png``: ``a2``
+``--quick``: 2000 spheres and 4 seeds (6 s on 2026-12-24, warm cache). Writes ``<out>.png``: ``a2``
 against ``e``, both solvers' points on the first-order curve.
 
 Run:  python examples/sonine_a2_spheres.py [--quick] [--out sonine_a2_spheres]
