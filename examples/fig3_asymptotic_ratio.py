@@ -27,10 +27,10 @@ rattling. It is off by default.)
 
 Writes ``<out>.png`` and prints a table. Wall time on a 2-core machine (two worker
 processes), from an empty results folder: ``--quick`` (``N = 500``, ``e = 0.5, 0.7,
-0.9``, 3 seeds: 36 runs) measured 63 s on 2026-12-24 at a load of 5-7 (188-209 s with an older engine); the
-default (``N = 1000``, ``e = 0.5`` to ``0.9`` in steps of 0.1, 4 seeds: 80 runs) not
-measured, about 15 to 20 minutes by the per-run times of the quick grid. A rerun with
-complete results takes about 3 s.
+0.9``, 3 seeds: 36 runs) measured 63 s on 2026-12-24 at a load of 5-7 (188-209 s with
+an older engine); the default (``N = 1000``, ``e = 0.5`` to ``0.9`` in steps of 0.1, 4
+seeds: 80 runs) not measured, about 15 to 20 minutes by the per-run times of the quick
+grid then. A rerun with complete results takes about 3 s.
 
 Run:  python examples/fig3_asymptotic_ratio.py [--quick] [--n 1000] [--seeds 4]
           [--out fig3] [--results DIR] [--scheduler ADDRESS] [--workers N]

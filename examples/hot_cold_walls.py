@@ -18,7 +18,8 @@ of the velocities that a heat flux brings at these Knudsen numbers (box ~ 3 mean
 paths). The slabs at the walls hold the layer no centre reaches (a radius, or
 ``L |u_z| / 2``), so their density over the slab's volume is lower.
 Writes ``<out>.png`` (``docs/walls_profiles.png``) and prints the profiles. Wall time:
-about 25 s (``--quick``: 38 s on 2026-12-24 at a load of 5-7), plus numba compilation on the first run.
+``--quick`` 38 s on 2026-12-24 at a load of 5-7 (the full run was 25 s with an older
+engine on a quieter machine), plus numba compilation on the first run.
 
 Run:  python examples/hot_cold_walls.py [--quick] [--out walls_profiles]
 """

@@ -17,8 +17,8 @@ measured), their kinetic energy is not dissipated by collisions, and the energy 
 (``S`` flat at 0.06), as the paper reports, and follow their theory to a few percent.
 
 Writes ``<out>.png`` and prints a table. Wall time (2-core Xeon, one core): 68 s with
-other jobs sharing the cores (``--quick``: smaller systems, 7 s on 2026-12-24 at a load of 5-7), plus numba
-compilation on the first run.
+other jobs sharing the cores (``--quick``: smaller systems, 7 s on 2026-12-24 at a load
+of 5-7), plus numba compilation on the first run.
 
 Run:  python examples/needles_vs_spheres.py [--quick] [--energy 1e-5] [--out needles_vs_spheres]
 """

@@ -68,3 +68,14 @@ def test_advance_without_any_stop_is_refused():
     with pytest.raises(ValueError, match="finite time, a collision count or max_events"):
         e.advance()
     assert e.counters()["events"] == 0
+
+
+@pytest.mark.parametrize("time", [-1.0, np.nan], ids=["past", "nan"])
+def test_advance_to_a_time_before_the_clock_is_refused(time):
+    e = engine()
+    assert e.advance(time=1.0) == eng.Status.REACHED_TIME
+    moved = state(e)
+    with pytest.raises(ValueError, match="time must not be before the engine's clock"):
+        e.advance(time=1.0 + time)
+    same(state(e), moved)
+    assert e.advance(time=1.0) == eng.Status.REACHED_TIME  # now is not the past

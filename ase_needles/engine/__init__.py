@@ -338,13 +338,19 @@ class EventEngine:
         ------
         ValueError
             For ``max_events=None`` with neither a finite ``time`` nor ``collisions``:
-            such a call would run for ever.
+            such a call would run for ever; for a ``time`` before the clock or NaN.
 
         Notes
         -----
         A ``KeyboardInterrupt`` between two chunks leaves the state as after an
         ``EVENT_BUDGET``: ``synchronise`` hands it over.
         """
+        time = float(time)
+        # the loop takes time - clock: a stop in the past would set the clock back with
+        # the particles where they are
+        if np.isnan(time) or time < self.clock:
+            raise ValueError(f"advance: time must not be before the engine's clock "
+                             f"{self.clock!r} (got time={time!r})")
         stop = np.iinfo(np.int64).max if collisions is None else int(collisions)
         if max_events is None:
             if collisions is None and not np.isfinite(time):
