@@ -6,6 +6,8 @@ where the last one left it, so the trajectory must be the same run to the last b
 call with a budget large enough.
 """
 
+import signal
+
 import numpy as np
 import pytest
 
@@ -79,3 +81,23 @@ def test_advance_to_a_time_before_the_clock_is_refused(time):
         e.advance(time=1.0 + time)
     same(state(e), moved)
     assert e.advance(time=1.0) == eng.Status.REACHED_TIME  # now is not the past
+
+
+def test_ctrl_c_as_the_loop_returns_leaves_the_clock_with_the_particles(monkeypatch):
+    # the signal lands right after the compiled loop has synchronised the particles to
+    # the stop, before the engine's clock has followed: it must not part the two
+    reference = engine()
+    reference.advance(time=1.0)
+    real = eng.advance
+
+    def interrupted(*args):
+        status = real(*args)
+        signal.raise_signal(signal.SIGINT)
+        return status
+
+    monkeypatch.setattr(eng, "advance", interrupted)
+    e = engine()
+    with pytest.raises(KeyboardInterrupt):
+        e.advance(time=1.0)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    same(state(e), state(reference))

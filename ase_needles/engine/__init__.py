@@ -22,6 +22,10 @@ particle's state is one record (a model's ``pack``), all bookkeeping lives in on
 and of the likely next event are issued ahead (``vec.prefetch``).
 """
 
+import contextlib
+import signal
+import threading
+
 import numpy as np
 
 from . import relabel
@@ -98,6 +102,34 @@ def _next_pow2(n):
     while p < n:
         p *= 2
     return p
+
+
+@contextlib.contextmanager
+def _interrupts_held():
+    """Hold a Ctrl-C (SIGINT) that arrives inside the block until the block is done.
+
+    A stop of the compiled loop moves the particles' clock to the stop; the engine's
+    ``clock`` follows in Python right after. A ``KeyboardInterrupt`` raised between the
+    two would leave ``clock`` behind the particles by the whole stop, silently. The
+    compiled loop cannot be interrupted anyway, so holding the signal over the block
+    delays nothing a user would see. Outside the main thread (no signal handlers there)
+    or with SIGINT ignored or at the system default, the block runs as it is.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.getsignal(signal.SIGINT)
+    if not callable(previous):
+        yield
+        return
+    held = []
+    signal.signal(signal.SIGINT, lambda signum, frame: held.append((signum, frame)))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if held:
+        previous(*held[0])
 
 
 class EventEngine:
@@ -365,13 +397,14 @@ class EventEngine:
     def _advance_budget(self, time, stop, max_events):
         """One call of the compiled loop (``loop.advance``): at most ``max_events``
         events; the clock follows a stop reached."""
-        status = Status(advance(self.particles, self.book, self.law, self.driving,
-                                self.boundary,
-                                time - self.clock, stop, max_events))
-        if status == Status.REACHED_TIME:
-            self.clock = float(time)
-        elif status == Status.REACHED_COLLISIONS:
-            self.clock += float(self.settings["sync_time"])
+        with _interrupts_held():
+            status = Status(advance(self.particles, self.book, self.law, self.driving,
+                                    self.boundary,
+                                    time - self.clock, stop, max_events))
+            if status == Status.REACHED_TIME:
+                self.clock = float(time)
+            elif status == Status.REACHED_COLLISIONS:
+                self.clock += float(self.settings["sync_time"])
         return status
 
     def synchronise(self):
