@@ -21,8 +21,9 @@ same way: ``benchmarks/bench_compile.py`` points it at an empty folder for a col
 
 The locator is installed when numba is imported (``_hooks.after_import``), so
 ``import ase_needles`` does not import numba itself; with it ``_codegen``, which makes a
-large callee's machine code once and has its callers' cache entries carry it: it
-changes how a library is put together and cached, not what it computes.
+large callee's machine code once and has its callers' cache entries carry it, and
+``_wrappers``, which leaves out the Python wrapper of a function only compiled code calls:
+they change how a library is put together and cached, not what it computes.
 """
 
 import functools
@@ -35,11 +36,12 @@ PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))
 #: the sources compiled code is built from: folders and files of the package. Nothing
 #: under them imports the package's other modules (``tests/test_packaging.py`` checks),
 #: so compiled code cannot depend on those. ``errors.py`` holds no compiled code, but the
-#: models import it. Nor does ``_codegen.py``, but it decides what a cache entry holds (a
-#: caller's entry carries its large callees' object code): after an edit of it no entry
-#: of the old form is loaded.
-COMPILED = ("engine", "models", "_codegen.py", "driving.py", "errors.py", "laws.py",
-            "rng.py", "trig.py", "vec.py")
+#: models import it. Nor do ``_codegen.py`` and ``_wrappers.py``, but they decide what a
+#: cache entry holds (a caller's entry carries its large callees' object code; a
+#: function's entry has no Python wrapper where only compiled code called it): after an
+#: edit of either no entry of the old form is loaded.
+COMPILED = ("engine", "models", "_codegen.py", "_wrappers.py", "driving.py", "errors.py",
+            "laws.py", "rng.py", "trig.py", "vec.py")
 
 
 def compiled_sources():
@@ -148,9 +150,13 @@ def _install_locator():
     impl._locator_classes.insert(0, PackageSourcesLocator)
     _lock_saves(caching.IndexDataCacheFile)
     # and the large compiled callees' machine code made once (``_codegen``)
-    from . import _codegen
+    from . import _codegen, _inlining, _wrappers
 
     _codegen.install()
+    # and no Python wrappers for what only compiled code calls (``_wrappers``)
+    _wrappers.install()
+    # and the untyped IR of an inlined helper made once, not at every call site
+    _inlining.install()
 
 
 #: the cache folders of the package's functions, whose saves are locked

@@ -32,6 +32,10 @@ A callee is treated so if its own function is one of this package's (its mangled
 is not ``alwaysinline`` and has at least ``LATE_MIN_INSTRUCTIONS``; every other library
 is finalised by numba as before.
 
+Also: numba runs its function passes over every function of a module, making a pass
+builder and a pass manager for each, declarations included (1,100 of them against 125
+definitions in the main job); here over the definitions only, the same passes.
+
 Installed with the cache locator when numba is imported (``_cache._install_locator``).
 """
 
@@ -50,10 +54,16 @@ def _late(library):
         late = False
         module = library._get_module_for_linking()
         defined = {fn.name: fn for fn in module.functions if not fn.is_declaration}
+        own = getattr(library, "_ase_needles_own", None)
         for name, fn in defined.items():
-            # the library's own function: the one numba wrapped for Python (the
-            # functions linked into it have no wrapper there)
-            if not name.startswith(_PREFIX) or "_ZN7cpython" + name[3:] not in defined:
+            # the library's own function: the one its dispatcher named (``_wrappers``),
+            # else the one numba wrapped for Python (the functions linked into it have
+            # no wrapper there)
+            if not name.startswith(_PREFIX):
+                continue
+            if own is not None and name != own:
+                continue
+            if own is None and "_ZN7cpython" + name[3:] not in defined:
                 continue
             if any(a == b"alwaysinline" for a in fn.attributes):
                 continue
@@ -73,6 +83,7 @@ def _late(library):
 #: other than the 0.68 this was measured with), libraries are finalised as numba has them,
 #: which is slower to compile, not different in what it computes
 _NEEDS = {"CPUCodeLibrary": ("finalize", "_optimize_final_module", "_get_module_for_linking",
+                             "_optimize_functions",
                              "serialize_using_object_code", "_unserialize",
                              "enable_object_caching", "_set_compiled_object",
                              "_finalize_final_module"),
@@ -96,7 +107,8 @@ def supported():
             and all(hasattr(lib, name) for name in _NEEDS["CPUCodeLibrary"])
             and all(hasattr(engine, name) for name in _NEEDS["JitEngine"])
             and all(hasattr(ll, name) for name in _NEEDS["binding"])
-            and hasattr(getattr(codegen, "CPUCodegen", object), "_pass_builder"))
+            and all(hasattr(getattr(codegen, "CPUCodegen", object), name)
+                    for name in ("_pass_builder", "_function_pass_manager")))
 
 
 class _Dep:
@@ -231,7 +243,20 @@ def install():
             self._ase_needles_object = data[0]
         return self
 
+    def optimize_definitions(self, ll_module):
+        # numba makes a pass builder and a function pass manager for every function
+        # of the module, declarations too (in the main job 1,100 declarations against
+        # 125 definitions): nothing to optimise in a declaration
+        ll_module.data_layout = self._codegen._data_layout
+        for func in ll_module.functions:
+            if func.is_declaration:
+                continue
+            fpm, pb = self._codegen._function_pass_manager()
+            with self._recorded_timings.record(f"Function passes on {func.name!r}", pb):
+                fpm.run(func, pb)
+
     lib.finalize = late_finalize
+    lib._optimize_functions = optimize_definitions
     lib._optimize_final_module = late_optimize
     lib.serialize_using_object_code = serialize_with_callees
     lib._unserialize = classmethod(unserialize_with_callees)
