@@ -52,9 +52,13 @@ def _kernels(x):
     return s, c
 
 
-@njit(**JIT, inline="always")
+@njit(**JIT, forceinline=True)
 def sincos(x):
     """``(sin x, cos x)``.
+
+    Inlined by LLVM (``forceinline``), not by numba's IR inlining: its selects are
+    branches in numba's IR, whose copy at each call site took about 1 s of a cold start
+    (``docs/performance.md``, "Cold start"); the machine code and the values are the same.
 
     Without a branch on the angle below ``_LARGE``: whether it needs reducing and its
     quadrant are selects, not jumps. The angles of the needle searches (``|w| tau``, from
