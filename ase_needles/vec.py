@@ -60,6 +60,22 @@ def axpy(c, a, b):
     return (c * a[0] + b[0], c * a[1] + b[1], c * a[2] + b[2])
 
 
+@njit(**JIT, forceinline=True)
+def larger(a, b):
+    """``max(a, b)`` of two numbers, the builtin's own select (``b`` if ``b > a``, else
+    ``a``), always inlined (LLVM's ``alwaysinline``). numba's ``max`` and ``min`` of two
+    numbers, and a small function of ours, stayed calls in the event loop's machine code
+    (21 calls in a sphere's prediction, one per prefetched cell head)."""
+    return b if b > a else a
+
+
+@njit(**JIT, forceinline=True)
+def smaller(a, b):
+    """``min(a, b)`` of two numbers, the builtin's own select (``b`` if ``b < a``, else
+    ``a``); see ``larger``."""
+    return b if b < a else a
+
+
 @njit(**JIT)
 def dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]

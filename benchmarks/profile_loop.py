@@ -18,6 +18,7 @@ on the instruction after a slow one (skid), hence the "just after" column.
 Needs Linux ``perf`` and ``objdump``; compiles the loop once (a minute or two alone).
 
 Run:  python benchmarks/profile_loop.py [--n 10000] [--collisions 300000] [--lines 40]
+                                       [--model spheres] [--keep DIR]
 """
 
 import argparse
@@ -45,9 +46,14 @@ def child(args, out):
 
     import ase_needles
 
-    atoms = ase_needles.needle_gas(args.n, density=0.72, seed=1)
-    dyn = ase_needles.EventDrivenDynamics(atoms, 1.0, restitution=0.8, progress=False)
-    dyn.run_until(collisions_per_particle=0.5)
+    if args.model == "spheres":
+        atoms = ase_needles.sphere_gas(args.n, packing_fraction=0.30, seed=1)
+        dyn = ase_needles.EventDrivenDynamics(atoms, 1.0, restitution=1.0, progress=False)
+        dyn.run_until(collisions_per_particle=2)
+    else:
+        atoms = ase_needles.needle_gas(args.n, density=0.72, seed=1)
+        dyn = ase_needles.EventDrivenDynamics(atoms, 1.0, restitution=0.8, progress=False)
+        dyn.run_until(collisions_per_particle=0.5)
     # a function linked into several libraries has a copy of its machine code in each:
     # every map entry is named after its library, so that a sample is read against
     # the object code it ran in
@@ -69,8 +75,11 @@ def child(args, out):
             for cres in obj.overloads.values():
                 walk(cres.library)
                 if obj.__name__ in FUNCTIONS:
-                    objects[obj.__name__] = (tags[id(cres.library)],
-                                             cres.library._get_compiled_object())
+                    try:
+                        blob = cres.library._get_compiled_object()
+                    except RuntimeError:
+                        continue  # inlined everywhere (``forceinline``): no code of its own
+                    objects[obj.__name__] = (tags[id(cres.library)], blob)
     addresses = sorted(symbols)
     with open(f"/tmp/perf-{os.getpid()}.map", "w") as fh:
         for a, b in zip(addresses, addresses[1:] + [addresses[-1] + 4096], strict=True):
@@ -109,18 +118,29 @@ def main(argv=None):
     parser.add_argument("--n", type=int, default=10_000)
     parser.add_argument("--collisions", type=int, default=300_000)
     parser.add_argument("--lines", type=int, default=40)
+    parser.add_argument("--model", choices=("needles", "spheres"), default="needles",
+                        help="spheres: sphere_gas(n, packing_fraction=0.3, seed=1), "
+                             "elastic (the scene of ab.py's spheres at --n 32000)")
+    parser.add_argument("--no-lines", action="store_true",
+                        help="compile without NUMBA_DEBUGINFO, the machine code that "
+                             "ab.py runs (debug info changes the code's layout); "
+                             "samples by function and instruction only")
+    parser.add_argument("--keep", help="copy the object code of the functions here "
+                                       "(to compare two versions' machine code)")
     parser.add_argument("--child")
     args = parser.parse_args(argv)
     if args.child:
         child(args, args.child)
         return
     work = tempfile.mkdtemp(prefix="profile_loop_")
-    env = dict(os.environ, NUMBA_CACHE_DIR=os.path.join(work, "cache"), NUMBA_DEBUGINFO="1")
+    env = dict(os.environ, NUMBA_CACHE_DIR=os.path.join(work, "cache"),
+               NUMBA_DEBUGINFO="0" if args.no_lines else "1")
     out = os.path.join(work, "child.pkl")
     data = os.path.join(work, "perf.data")
     subprocess.run(["perf", "record", "-F", "4000", "-o", data, sys.executable,
                     os.path.abspath(__file__), "--child", out, "--n", str(args.n),
-                    "--collisions", str(args.collisions)], env=env, check=True)
+                    "--collisions", str(args.collisions), "--model", args.model],
+                   env=env, check=True)
     with open(out, "rb") as fh:
         info = pickle.load(fh)
     starts = {}
@@ -133,6 +153,10 @@ def main(argv=None):
         path = os.path.join(work, name + ".o")
         with open(path, "wb") as fh:
             fh.write(blob)
+        if args.keep:
+            os.makedirs(args.keep, exist_ok=True)
+            with open(os.path.join(args.keep, name + ".o"), "wb") as fh:
+                fh.write(blob)
         symbols, instructions = disassemble(path)
         symbols = {f"{sym}@{tag}": addr for sym, addr in symbols.items()}
         code[name] = (symbols, instructions, [a for a, _, _ in instructions])

@@ -8,7 +8,7 @@ cells the move brings into reach.
 import numpy as np
 from numba import njit
 
-from ..vec import JIT, prefetch
+from ..vec import JIT, larger, prefetch
 from .boundaries import face_open
 from .hooks import prefetch_second
 
@@ -73,7 +73,7 @@ def crossing(p, bk, boundary, i, now):
         if dt < best:
             best = dt
             direction = d
-    return now + max(best, 0.0), direction
+    return now + larger(best, 0.0), direction
 
 
 @njit(**JIT, inline="always")
@@ -112,7 +112,7 @@ def prefetch_cells(p, bk, cx, cy, cz, lo, hi):
         for dy in range(lo[1], hi[1] + 1):
             y = wrap(cy + dy, ny)
             for dx in range(lo[0], hi[0] + 1):
-                h = max(bk.head[cell_flat(bk, wrap(cx + dx, nx), y, z)], 0)
+                h = larger(np.int64(bk.head[cell_flat(bk, wrap(cx + dx, nx), y, z)]), 0)
                 prefetch(p.pos, h)
                 if two_lines:
                     prefetch(p.mass, h)
@@ -127,8 +127,8 @@ def prefetch_cells(p, bk, cx, cy, cz, lo, hi):
         for dy in range(lo[1], hi[1] + 1):
             y = wrap(cy + dy, ny)
             for dx in range(lo[0], hi[0] + 1):
-                h = max(bk.head[cell_flat(bk, wrap(cx + dx, nx), y, z)], 0)
-                s = max(bk.nxt[h], 0)
+                h = larger(np.int64(bk.head[cell_flat(bk, wrap(cx + dx, nx), y, z)]), 0)
+                s = larger(np.int64(bk.nxt[h]), 0)
                 prefetch(p.pos, s)
                 if two_lines:
                     prefetch(p.mass, s)

@@ -31,9 +31,10 @@ _KERNELS = {}
 
 
 def register_kernels(state_class, kernels):
-    """Make ``kernels`` (a namespace with ``move_to``, ``pair_time``, ``finish_scan``,
-    ``kinetic_energy`` and ``collide``, a dict from a law's rule to a kernel) the hooks
-    of the engine state ``state_class`` (``models.register`` calls this)."""
+    """Make ``kernels`` (a namespace with ``move_to``, ``pair_time``, ``finish_scan``
+    (``None``: nothing deferred), ``kinetic_energy`` and ``collide``, a dict from a law's
+    rule to a kernel) the hooks of the engine state ``state_class`` (``models.register``
+    calls this)."""
     _KERNELS[state_class] = kernels
 
 
@@ -117,11 +118,36 @@ def _ov_pair_time(p, bk, i, j, shift, now, horizon):
     return _kernels(p).pair_time
 
 
+def defers_pairs(p):
+    """Whether the model's ``pair_time`` leaves pairs to ``finish_scan``: a constant of the
+    model's kernels, ``False`` when its ``finish_scan`` is ``None`` (spheres). A
+    prediction calls ``finish_scan`` only if so: a call that does nothing still passed
+    the prediction's whole state, 470 instructions of arguments, a tenth of a sphere
+    prediction's samples (``docs/performance.md``, "Spheres: where a collision's time
+    goes")."""
+
+
+@overload(defers_pairs, jit_options=FORCE_INLINE)
+def _ov_defers_pairs(p):
+    return _no if _kernels(p).finish_scan is None else _yes
+
+
+def inline_prediction(state_type):
+    """Whether ``advance`` inlines the prediction for the model of the engine state
+    ``state_type`` (a numba type; ``loop.predict_event``): its kernels'
+    ``inline_prediction``, default ``False``. Asked while numba types ``advance``."""
+    return getattr(_kernels(state_type), "inline_prediction", False)
+
+
+def _nothing_deferred(p, bk, boundary, i, now, best, partner, kind, tally):
+    return best, partner, kind, tally
+
+
 # not inlined: numba's IR inlining of the needles' version (it reassigns its arguments)
 # into the prediction lost the update of ``partner`` before it was stored, measured
 @overload(finish_scan, jit_options=JIT)
 def _ov_finish_scan(p, bk, boundary, i, now, best, partner, kind, tally):
-    return _kernels(p).finish_scan
+    return _kernels(p).finish_scan or _nothing_deferred
 
 
 @overload(collide, jit_options=FORCE_INLINE)

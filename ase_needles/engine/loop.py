@@ -16,12 +16,14 @@ called through ``engine.hooks`` and resolved when numba compiles the loop for a 
 """
 
 import math
+import types
 
 import numpy as np
 from numba import njit
+from numba.extending import overload
 
 from ..driving import kick, pick, schedule
-from ..vec import JIT, prefetch, row, scale, sub
+from ..vec import JIT, larger, prefetch, row, scale, sub
 from .boundaries import (
     add_virial,
     flow_velocity,
@@ -43,8 +45,11 @@ from .cells import (
     wrap,
 )
 from .hooks import (
+    FORCE_INLINE,
     collide,
+    defers_pairs,
     finish_scan,
+    inline_prediction,
     kinetic_energy,
     move_to,
     pair_time,
@@ -267,7 +272,7 @@ def _predict(p, bk, boundary, i, now, direction, update_tree, shear):
     again, with its own copy of the search). The two cell loops stay as they were: one
     loop with run-time bounds for both cost spheres 10% (``docs/performance.md``, "Cold
     start"). ``direction`` and ``update_tree`` are run-time values (``predict`` and
-    ``cross`` pass them so): as constants numba would compile one copy for each.
+    ``advance`` pass them so): as constants numba would compile one copy for each.
     ``shear`` is ``boundaries.sheared(boundary)``: ``None`` unless the boundary is
     Lees-Edwards, so that numba drops the shear's branches before typing them.
 
@@ -395,7 +400,9 @@ def _predict(p, bk, boundary, i, now, direction, update_tree, shear):
                 best, partner, kind, tally = scan_cell(
                     p, bk, i, cell_flat(bk, x, y, z), image_shift(boundary, sx, sy, sz), now,
                     best, partner, kind, tally)
-    best, partner, kind, tally = finish_scan(p, bk, boundary, i, now, best, partner, kind, tally)
+    if defers_pairs(p):
+        best, partner, kind, tally = finish_scan(p, bk, boundary, i, now, best, partner, kind,
+                                                 tally)
     _count(bk, tally)
     if layer < 0 or best < bk.coll_time[i]:
         _set_collision(bk, i, best, partner, kind)
@@ -404,20 +411,46 @@ def _predict(p, bk, boundary, i, now, direction, update_tree, shear):
         tree_update(bk, i)
 
 
+def predict_event(p, bk, boundary, i, now, direction, update_tree, shear):
+    """``_predict`` as ``advance`` calls it: inlined there for a model whose kernels ask
+    for it (``inline_prediction``: spheres), called for the others (needles: their
+    prediction, far larger, is compiled once, ``_codegen``).
+
+    The call passes the whole state, every array of the particles and of the book as
+    its pointer, sizes and strides: about 700 instructions of arguments per call. In the
+    sphere loop these were where the time went whenever the machine code's layout was
+    unlucky (``docs/performance.md``, "Spheres: where a collision's time goes")."""
+
+
+def _call_predict(p, bk, boundary, i, now, direction, update_tree, shear):
+    _predict(p, bk, boundary, i, now, direction, update_tree, shear)
+
+
+def _renamed(f, name):
+    """A copy of the Python function ``f`` under the name ``name``: numba compiles and
+    caches it apart from ``f`` (its cache files are named after the function)."""
+    g = types.FunctionType(f.__code__.replace(co_name=name, co_qualname=name),
+                           f.__globals__, name, f.__defaults__, f.__closure__)
+    g.__qualname__ = name
+    g.__doc__ = f.__doc__
+    return g
+
+
+#: the body of ``_predict``, compiled inline into ``advance`` (``predict_event``)
+_predict_inlined = _renamed(_predict.py_func, "_predict_inlined")
+
+
+@overload(predict_event, jit_options=FORCE_INLINE)
+def _ov_predict_event(p, bk, boundary, i, now, direction, update_tree, shear):
+    return _predict_inlined if inline_prediction(p) else _call_predict
+
+
 @njit(**JIT, inline="always")
 def predict(p, bk, boundary, i, now, update_tree=True):
     """Full prediction for ``i`` at ``now``: its earliest collision with any particle in
     the 27 cells around it, and its cell crossing (``_predict``); the tree of events
     updated if ``update_tree``."""
     _predict(p, bk, boundary, i, now, np.int64(-1), np.bool_(update_tree),
-             sheared(boundary))
-
-
-@njit(**JIT, inline="always")
-def cross(p, bk, boundary, i, now):
-    """Move ``i`` into the next cell and search only the layer of cells that the move
-    brings into reach (``_predict``)."""
-    _predict(p, bk, boundary, i, now, np.int64(bk.cross_dir[i]), np.bool_(True),
              sheared(boundary))
 
 
@@ -487,7 +520,7 @@ def search_horizon(settings):
     contact is at hand to cut the others short. Correctness does not depend on the
     value: a particle that finds nothing before its horizon predicts again there (a
     ``HORIZON`` event), and the stored event stays the earliest with every particle in
-    reach up to its time, which is all that ``cross`` and ``advance`` rely on.
+    reach up to its time, which is all that a crossing and ``advance`` rely on.
     """
     st = settings[0]
     h = st.horizon
@@ -573,7 +606,7 @@ def record_collision(bk, i, j, vn, t):
 
 
 @njit(**JIT, inline="always")
-def prefetch_touches(bk, i):
+def prefetch_touches(p, bk, i):
     """Start loading, all at once, what the event of ``i`` (the next one, its records in
     cache) reads at addresses that only its records give: for a crossing, the links of
     its neighbours in the old cell, the head of the new one and of the 9 cells of the new
@@ -581,12 +614,17 @@ def prefetch_touches(bk, i):
     collision, that counter. Left to the event, these misses come one after another
     (each one's address waits for the one before it, or its use is behind a branch on
     it)."""
-    partner = max(np.int64(bk.coll_partner[i]), 0)
+    partner = larger(np.int64(bk.coll_partner[i]), 0)
     prefetch(bk.coll_count, partner)
     if not bk.cross_time[i] < bk.coll_time[i]:
+        prefetch(p.pos, partner)
+        prefetch(p.mass, partner)
+        prefetch(bk.tlast, partner)
+        prefetch(bk.last_partner, partner)
+        prefetch(bk.last_side, partner)
         return
-    prefetch(bk.nxt, max(np.int64(bk.prv[i]), 0))
-    prefetch(bk.prv, max(np.int64(bk.nxt[i]), 0))
+    prefetch(bk.nxt, larger(np.int64(bk.prv[i]), 0))
+    prefetch(bk.prv, larger(np.int64(bk.nxt[i]), 0))
     d = np.int64(bk.cross_dir[i])
     k = d // 2
     step = 1 if d % 2 == 0 else -1
@@ -679,60 +717,71 @@ def advance(p, bk, law, driving, boundary, t_stop, collision_stop, max_events):
         st.event_time = t
         ctr.events += 1
         if _prefetching(bk):
-            prefetch_touches(bk, i)
+            prefetch_touches(p, bk, i)
             prefetch_event(p, bk, runner_up(bk))
+        direction = np.int64(-1)  # a crossing's direction; -1: a full prediction
+        second = np.int64(-1)  # the collision's partner, predicted after i
+        stop = False
         if bk.cross_time[i] < bk.coll_time[i]:
             ctr.crossings += 1
-            cross(p, bk, boundary, i, t)
-            continue
-        kind = bk.coll_kind[i]
-        if kind == EventKind.COLLISION:
-            j = np.int64(bk.coll_partner[i])
-            if bk.coll_count[j] != bk.coll_pcount[i]:
-                # the partner changed course since the prediction
-                ctr.invalidated += 1
-                predict(p, bk, boundary, i, t)
-                continue
-            move_to(p, i, t)
-            move_to(p, j, t)
-            t_c = collision_time(bk.settings)
-            # TC model: a collision this soon after the last one is elastic
-            elastic = t - bk.tlast[i] < t_c or t - bk.tlast[j] < t_c
-            if elastic:
-                ctr.tc_elastic += 1
-            if is_sheared(boundary):
-                loss, vn = _collide_sheared(p, bk, law, boundary, i, j, elastic, t)
-            else:
-                loss, vn = collide(p, bk, law, i, j, elastic)
-            st.energy -= loss
-            if st.horizon > 0.0 and st.energy < 0.5 * st.horizon_energy:
-                rebase_horizon(p, bk)
-            record_collision(bk, i, j, vn, t)
-            ctr.collisions += 1
-            predict(p, bk, boundary, i, t)
-            predict(p, bk, boundary, j, t)
-            if ctr.collisions >= collision_stop:
-                reset_clock(p, bk, boundary, driving, t)
-                return Status.REACHED_COLLISIONS
-        elif has_walls(boundary) and kind == EventKind.WALL:
-            face = -2 - np.int64(bk.coll_partner[i])
-            move_to(p, i, t)
-            # TC model: a wall contact this soon after the particle's last collision is
-            # elastic, as a pair's is
-            elastic = t - bk.tlast[i] < collision_time(bk.settings)
-            st.energy -= wall_collide(p, bk, boundary, i, face, elastic)
-            if st.horizon > 0.0 and st.energy < 0.5 * st.horizon_energy:
-                rebase_horizon(p, bk)
-            bk.coll_count[i] += 1
-            bk.tlast[i] = t
-            # the wall as the last partner: the prediction after it skips the stretch
-            # of motion that has just left this wall (``wall_time``)
-            bk.last_partner[i] = -2 - face
-            ctr.wall_collisions += 1
-            predict(p, bk, boundary, i, t)
+            direction = np.int64(bk.cross_dir[i])
         else:
-            # RECHECK: resume the undecided search from here; HORIZON: search further
-            if kind == EventKind.HORIZON:
+            kind = bk.coll_kind[i]
+            if kind == EventKind.COLLISION:
+                j = np.int64(bk.coll_partner[i])
+                if bk.coll_count[j] != bk.coll_pcount[i]:
+                    # the partner changed course since the prediction
+                    ctr.invalidated += 1
+                else:
+                    move_to(p, i, t)
+                    move_to(p, j, t)
+                    t_c = collision_time(bk.settings)
+                    # TC model: a collision this soon after the last one is elastic
+                    elastic = t - bk.tlast[i] < t_c or t - bk.tlast[j] < t_c
+                    if elastic:
+                        ctr.tc_elastic += 1
+                    if is_sheared(boundary):
+                        loss, vn = _collide_sheared(p, bk, law, boundary, i, j, elastic, t)
+                    else:
+                        loss, vn = collide(p, bk, law, i, j, elastic)
+                    st.energy -= loss
+                    if st.horizon > 0.0 and st.energy < 0.5 * st.horizon_energy:
+                        rebase_horizon(p, bk)
+                    record_collision(bk, i, j, vn, t)
+                    ctr.collisions += 1
+                    second = j
+                    stop = ctr.collisions >= collision_stop
+            elif has_walls(boundary) and kind == EventKind.WALL:
+                face = -2 - np.int64(bk.coll_partner[i])
+                move_to(p, i, t)
+                # TC model: a wall contact this soon after the particle's last collision
+                # is elastic, as a pair's is
+                elastic = t - bk.tlast[i] < collision_time(bk.settings)
+                st.energy -= wall_collide(p, bk, boundary, i, face, elastic)
+                if st.horizon > 0.0 and st.energy < 0.5 * st.horizon_energy:
+                    rebase_horizon(p, bk)
+                bk.coll_count[i] += 1
+                bk.tlast[i] = t
+                # the wall as the last partner: the prediction after it skips the stretch
+                # of motion that has just left this wall (``wall_time``)
+                bk.last_partner[i] = -2 - face
+                ctr.wall_collisions += 1
+            elif kind == EventKind.HORIZON:
+                # RECHECK: resume the undecided search from here; HORIZON: search further
                 ctr.horizons += 1
-            predict(p, bk, boundary, i, t)
+        # every prediction of an event at this one call (i's crossing or full
+        # prediction, then a collision's partner's): a call passes the whole state,
+        # about 700 instructions of arguments, and with a call for each kind of event
+        # the loop's hot code outgrew the instruction cache (``docs/performance.md``,
+        # "Spheres: where a collision's time goes")
+        who = i
+        while who >= 0:
+            predict_event(p, bk, boundary, who, t, direction, np.bool_(True),
+                          sheared(boundary))
+            who = second
+            second = np.int64(-1)
+            direction = np.int64(-1)
+        if stop:
+            reset_clock(p, bk, boundary, driving, t)
+            return Status.REACHED_COLLISIONS
     return Status.EVENT_BUDGET

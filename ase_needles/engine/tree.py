@@ -8,7 +8,7 @@ crossing); every inner node keeps the index and time of its subtree's winner, so
 import numpy as np
 from numba import njit
 
-from ..vec import JIT, prefetch
+from ..vec import JIT, prefetch, smaller
 
 
 @njit(**JIT, inline="always")
@@ -19,7 +19,7 @@ def tree_update(bk, i):
     children of each node (adjacent in memory) instead of two particles' times at random
     places; it stops where the winner and its time are unchanged.
     """
-    t = min(bk.coll_time[i], bk.cross_time[i])
+    t = smaller(bk.coll_time[i], bk.cross_time[i])
     tt = bk.tree_time
     tree = bk.tree
     node = tree.shape[0] // 2 + i

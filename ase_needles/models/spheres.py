@@ -59,10 +59,6 @@ def _pair_time(p, bk, i, j, shift, now, horizon):
     return now + tau, PairStatus.REJECTED
 
 
-def _finish_scan(p, bk, boundary, i, now, best, partner, kind, tally):
-    return best, partner, kind, tally
-
-
 def _collide_smooth(p, bk, law, i, j, elastic):
     r12 = minimum_image(bk, sub(row(p.pos, i), row(p.pos, j)))
     n, vn, eff = sk.contact_normal(r12, row(p.vel, i), row(p.vel, j), p.mass[i], p.mass[j])
@@ -174,15 +170,17 @@ def _no_rough_rule(p, bk, law, i, j, elastic):
     raise NotImplementedError  # refused before compilation (SphereModel.can_collide)
 
 
-KERNELS = SimpleNamespace(move_to=_move, pair_time=_pair_time, finish_scan=_finish_scan,
+KERNELS = SimpleNamespace(move_to=_move, pair_time=_pair_time, finish_scan=None,
                           kinetic_energy=_translational_energy,
                           collide={"smooth": _collide_smooth, "rough": _no_rough_rule},
-                          wall_time=_wall_time, wall_collide=_wall_collide)
+                          wall_time=_wall_time, wall_collide=_wall_collide,
+                          # advance inlines the prediction (``engine.loop.predict_event``)
+                          inline_prediction=True)
 SPINNING_KERNELS = SimpleNamespace(
-    move_to=_move, pair_time=_pair_time, finish_scan=_finish_scan,
+    move_to=_move, pair_time=_pair_time, finish_scan=None,
     kinetic_energy=common.kinetic_energy_with_spin,
     collide={"smooth": _collide_smooth, "rough": _collide_rough},
-    wall_time=_wall_time, wall_collide=_wall_collide_spinning)
+    wall_time=_wall_time, wall_collide=_wall_collide_spinning, inline_prediction=True)
 
 # ---------------------------------------------------------------------------------------
 # the models
