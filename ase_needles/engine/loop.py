@@ -450,8 +450,8 @@ def predict(p, bk, boundary, i, now, update_tree=True):
     """Full prediction for ``i`` at ``now``: its earliest collision with any particle in
     the 27 cells around it, and its cell crossing (``_predict``); the tree of events
     updated if ``update_tree``."""
-    _predict(p, bk, boundary, i, now, np.int64(-1), np.bool_(update_tree),
-             sheared(boundary))
+    predict_event(p, bk, boundary, i, now, np.int64(-1), np.bool_(update_tree),
+                  sheared(boundary))
 
 
 @njit(**JIT)
