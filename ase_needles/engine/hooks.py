@@ -122,8 +122,8 @@ def defers_pairs(p):
     """Whether the model's ``pair_time`` leaves pairs to ``finish_scan``: a constant of the
     model's kernels, ``False`` when its ``finish_scan`` is ``None`` (spheres). A
     prediction calls ``finish_scan`` only if so: a call that does nothing still passed
-    the prediction's whole state, 470 instructions of arguments, a tenth of a sphere
-    prediction's samples (``docs/performance.md``, "Spheres: where a collision's time
+    the prediction's whole state, 470 instructions of arguments, 5-9% of the sphere
+    loop's samples (``docs/performance.md``, "Spheres: where a collision's time
     goes")."""
 
 

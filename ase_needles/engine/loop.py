@@ -267,7 +267,8 @@ def _predict(p, bk, boundary, i, now, direction, update_tree, shear):
     predicts in full now.
 
     One compiled function for both, so that the pair search, the largest part of a
-    model's code, is compiled into one library that ``advance`` and ``initialise`` link,
+    model's code, is compiled into one library that ``advance`` and ``initialise`` link
+    (for spheres, one inlined copy in each, ``predict_event``),
     not into two (a separate ``cross`` linked and optimised all of the prediction's code
     again, with its own copy of the search). The two cell loops stay as they were: one
     loop with run-time bounds for both cost spheres 10% (``docs/performance.md``, "Cold
@@ -412,9 +413,10 @@ def _predict(p, bk, boundary, i, now, direction, update_tree, shear):
 
 
 def predict_event(p, bk, boundary, i, now, direction, update_tree, shear):
-    """``_predict`` as ``advance`` calls it: inlined there for a model whose kernels ask
-    for it (``inline_prediction``: spheres), called for the others (needles: their
-    prediction, far larger, is compiled once, ``_codegen``).
+    """``_predict`` as ``advance`` and ``predict`` call it: inlined for a model whose
+    kernels ask for it (``inline_prediction``: spheres, which then compile no
+    ``_predict`` of their own), called for the others (needles: their prediction, far
+    larger, is compiled once, ``_codegen``).
 
     The call passes the whole state, every array of the particles and of the book as
     its pointer, sizes and strides: about 700 instructions of arguments per call. In the
@@ -448,8 +450,8 @@ def _ov_predict_event(p, bk, boundary, i, now, direction, update_tree, shear):
 @njit(**JIT, inline="always")
 def predict(p, bk, boundary, i, now, update_tree=True):
     """Full prediction for ``i`` at ``now``: its earliest collision with any particle in
-    the 27 cells around it, and its cell crossing (``_predict``); the tree of events
-    updated if ``update_tree``."""
+    the 27 cells around it, and its cell crossing (``_predict``, through
+    ``predict_event``); the tree of events updated if ``update_tree``."""
     predict_event(p, bk, boundary, i, now, np.int64(-1), np.bool_(update_tree),
                   sheared(boundary))
 
