@@ -431,8 +431,10 @@ def _call_predict(p, bk, boundary, i, now, direction, update_tree, shear):
 def _renamed(f, name):
     """A copy of the Python function ``f`` under the name ``name``: numba compiles and
     caches it apart from ``f`` (its cache files are named after the function)."""
-    g = types.FunctionType(f.__code__.replace(co_name=name, co_qualname=name),
-                           f.__globals__, name, f.__defaults__, f.__closure__)
+    code = f.__code__.replace(co_name=name)
+    if hasattr(code, "co_qualname"):  # Python 3.11 on
+        code = code.replace(co_qualname=name)
+    g = types.FunctionType(code, f.__globals__, name, f.__defaults__, f.__closure__)
     g.__qualname__ = name
     g.__doc__ = f.__doc__
     return g
