@@ -213,23 +213,48 @@ def test_engine_tracks_the_kinetic_energy_it_dissipates(make):
 
 
 def test_adaptive_collision_time_follows_the_cooling_whatever_the_sampling():
-    """The same run sampled once or twenty times ends with t_c at 1e-3 of the mean free
-    time of its final state (within the 10% by which the mean free time depends on
-    T_rot/T_tr beyond the E^(-1/2) scaling), not at the value of its first sample."""
+    """The same run (300 needles at e = 0.8, no rotation at the start, cooled ~35-fold)
+    sampled once or twenty times ends with t_c where the adaptive rule puts it, not at
+    the value of its first sample: 1e-3 of the mean free time of the state at the last
+    sample, scaled since as ``E^(-1/2)`` with the kinetic energy.
+
+    Against 1e-3 of the theory's mean free time of the final state, t_c is off by the
+    factor by which ``tau sqrt(E)`` changed in between, which the ``E^(-1/2)`` scaling
+    takes to be constant: it depends on T_rot/T_tr (the rotational term of the collision
+    frequency, and E = (3/2) T_tr + T_rot per needle). Sampled once, the run's ratio rises
+    from 0 to ~0.9-1.1 and t_c ends 7.8-8.6% above (seeds 1-10); sampled twenty times,
+    within 0.5%. Whatever T_rot/T_tr, ``tau sqrt(E)`` stays within a factor
+    ``G = g(0)/g(inf) = 1.148`` (k = 6), which bounds the offset of any sampling."""
+    from ase_needles import theory
     from ase_needles.dynamics import COLLISION_TIME_FRACTION, mean_free_time
 
-    ends = []
+    def energy(atoms):
+        return translational_energy(atoms) + rotational_energy(atoms)
+
+    def g(x, k):
+        """``tau sqrt(E)`` at T_tr = 1 and T_rot = x, up to a constant."""
+        return math.sqrt(1.5 + x) / theory.collision_frequency(1.0, x, k=k, density=1.0)
+
     for samples in (1, 20):
         atoms = needle_gas(300, 0.5, seed=5, rot_temperature=0.0)
         dyn = EventDrivenDynamics(atoms, 1.0, restitution=0.8, collision_time="adaptive")
         t_c0 = dyn.collision_time
         for t in np.linspace(0, 300.0, samples + 1)[1:]:
+            # t_c is set at the start of each event budget; each sample here takes one
+            # (~7e4 events for the whole run, EVENT_BUDGET = 5e5)
+            tau_set, energy_set = mean_free_time(atoms), energy(atoms)
             dyn.run_until(t)
-        tau = mean_free_time(atoms)
-        assert dyn.collision_time == pytest.approx(COLLISION_TIME_FRACTION * tau, rel=0.1)
+        # the engine tracks E collision by collision; measured: equal to 1e-15
+        assert dyn.collision_time == pytest.approx(
+            COLLISION_TIME_FRACTION * tau_set * math.sqrt(energy_set / energy(atoms)),
+            rel=1e-12)
         assert dyn.collision_time > 5 * t_c0  # the gas cooled more than 25-fold
-        ends.append(dyn.collision_time)
-    assert ends[0] == pytest.approx(ends[1], rel=0.1)
+        k = (atoms.get_masses().mean() * atoms.arrays["length"].mean() ** 2
+             / (2.0 * atoms.arrays["inertia"].mean()))
+        bound = g(0.0, k) / g(1e12, k)  # tau sqrt(E) falls monotonically with T_rot/T_tr
+        assert 1.14 < bound < 1.15
+        ratio = dyn.collision_time / (COLLISION_TIME_FRACTION * mean_free_time(atoms))
+        assert 1.0 / bound <= ratio <= bound
 
 
 def test_default_switches_the_tc_model_on_at_a_collapse(monkeypatch):
