@@ -482,14 +482,37 @@ def test_nearly_totally_inelastic_needles(monkeypatch, collision_time, duration,
     E/E0 = 0.002 by t = 20). With the TC model such pairs rattle elastically instead at
     intervals of t_c, which keeps the clock going at the price of most collisions
     (measured here: over 99% of them elastic, ~1.6e5 collisions per unit time; run for
-    0.3 only). Either way: no hang, no NaN, no pass-through (checked on up to 3000
-    recorded collisions), and a collision rate the guard allows."""
+    0.3 only). Either way: no hang, no NaN, no pass-through (checked on the record up to
+    its stall at the end of a chatter without the TC model, on 3000 recorded collisions
+    with it), and a collision rate the guard allows."""
     _collapse_budget(monkeypatch)
     dyn = dynamics(smallest_box_needles(), 0.01, collision_time)
     log = el.record(dyn.engine, 3000, stop_on_stall=True)
     res = el.pass_throughs(log)
     assert res["crossed"] == [] and res["unbounced"] == []
-    assert len(log.times) >= 200
+    assert res["bounces"] == len(log.times)  # every recorded collision checked
+    if collision_time == 0.0:
+        # What the check is for is the chatter: pass-throughs of this scene have come in
+        # its last bounces, at gaps of round-off. Without the TC model a pressed pair's
+        # intervals shrink ~e = 1/100 per bounce, a series that converges, so the record
+        # ends there in a stall, after however many collisions the trajectory took to
+        # press a pair (measured, seeds 1-30: all stalled, after 8 to 541 collisions, so
+        # a count of collisions guarantees nothing). That the check saw the chatter down
+        # to round-off: the last interval is below 1e-5 of the mean interval (between
+        # independent collisions a chance of ~1e-5, and at least three bounces of a
+        # chatter; measured at most 6.4e-7), at the end of an unbroken run of at least
+        # four collisions involving a needle of the last pair (measured 5 to 21).
+        assert log.stalled
+        times = np.diff(np.concatenate([[0.0], log.times]))
+        assert times[-1] < 1e-5 * log.t_end / len(log.times)
+        last = set(log.pairs[-1])
+        run = next((k for k, pair in enumerate(reversed(log.pairs)) if not last & set(pair)),
+                   len(log.pairs))
+        assert run >= 4
+    else:
+        # a pair colliding again within t_c bounces elastically, keeping its normal
+        # velocity: the clock cannot stall (measured, seeds 1-30: 3000 of 3000 recorded)
+        assert not log.stalled and len(log.times) == 3000
 
     atoms = smallest_box_needles()
     dyn = EventDrivenDynamics(atoms, 0.1, restitution=0.01, collision_time=collision_time,
