@@ -395,3 +395,32 @@ def test_plane_window_holds_every_contact(kind):
         narrowed += math.isfinite(hi - lo)
     if kind != "none":
         assert narrowed == 2000
+
+
+def test_search_from_a_gap_of_round_off_does_not_step_onto_the_root_and_past_it():
+    """A three-body chatter (e = 0.01, needles 5, 7 and 10 of the smallest box, seed 3,
+    recorded on branch h19s-memo): needle 5 has just collided with 10, 1e-8 after its
+    collision with 7, and searches 7 afresh (its partner record is 10's now) at a gap of
+    ``f = -2.9e-11``, closing at ``f' = 0.092``. The search's first step, the largest
+    keeping the lower bound of ``f`` on the approach side, is at such a gap Newton's step
+    to the last bits: it landed on the root with ``f = 0.0`` exactly, and taking the side
+    from ``f'`` there the search went on from the far side, past the contact (the record
+    showed the pair passed through each other). The state as the engine passed it; the
+    contact is where the line ``f(0) + f'(0) t`` meets zero (``f''`` moves it by at most
+    ``F2 t / 2 f'``, ~1e-7 of it), inside both rods."""
+    r = (-0.21244739152513992, -0.2760968231087082, 0.5313877596033958)
+    v = (-1.8948899378445372, -1.0064706373570451, 1.297006026871872)
+    u1 = (0.6439356260253947, 0.42769896757372605, -0.6343662212568164)
+    p1 = (0.7368548951672268, -0.5698312771751385, 0.36378177389892136)
+    w1 = 2.297737873818795
+    u2 = (-0.38889304746075454, 0.2712535704488061, -0.8804451704424654)
+    p2 = (0.4913380837790019, 0.8694831545401445, 0.05085205403223622)
+    w2 = 3.9366805442935706
+    speed = 2.507152898039593
+    f0, fp0 = nk._contact_function(0.0, r, v, u1, p1, w1, u2, p2, w2)
+    assert f0 == pytest.approx(-2.947e-11, rel=1e-3) and fp0 == pytest.approx(0.0923, rel=1e-3)
+    tau, status = nk.search_framed(r, v, speed, u1, p1, w1, u2, p2, w2, 1.0, 1.0, 0.0,
+                                   0.004338711309037495, GRAZE, 0, 0.05, -math.inf)
+    assert status == 0
+    assert tau == pytest.approx(-f0 / fp0, rel=1e-6, abs=0.0)
+    assert nk._valid_contact(tau, r, v, u1, p1, w1, u2, p2, w2, 1.0, 1.0)
