@@ -569,7 +569,7 @@ def search_framed(r, v, speed, u1, p1, w1, u2, p2, w2, length1, length2, lo, hi,
         step = max(step, min_step)
         t_new = min(t + step, hi)
         f_new, fp_new = _contact_function(t_new, r, v, u1, p1, w1, u2, p2, w2)
-        if side * f_new < 0.0 or (f_new == 0.0 and side * fp_new < 0.0):
+        if side * f_new <= 0.0 and (f_new != 0.0 or side * fp_new < 0.0):
             # a sign change within a forced minimum step (or the window's last stretch),
             # or a step landing on the root, f = 0.0 exactly (from a gap near round-off
             # the lower bound's step is Newton's to the last bits): with the side taken
