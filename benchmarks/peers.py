@@ -101,34 +101,51 @@ DEFAULT_PEERS_DIR = os.environ.get("PEERS_DIR", os.path.join(os.path.dirname(REP
 # ---------------------------------------------------------------------------------------
 
 #: name: (kind, builder kwargs, restitution, warm-up collisions per particle, window
-#: collisions, peers, rounds or None for --rounds). Sized for a full run of about 20
-#: minutes on a shared 2-core machine: DynamO does about 1,000-2,500 needle collisions
-#: per second at n L^3 = 0.72, about 50 in the dense scene, and 5 x 10^4 sphere
-#: collisions per second; EDMD and ours 2-5 x 10^5.
+#: collisions of one replica, peers, rounds or None for --rounds, replicas). Sized for a
+#: full run of about 20 minutes on a shared 2-core machine: DynamO does about 1,000-2,500
+#: needle collisions per second at n L^3 = 0.72, about 50 in the dense scene, and 5 x 10^4
+#: sphere collisions per second; EDMD and ours 2-5 x 10^5.
+#:
+#: The three needle gases, whose costs per collision are compared across N (the growth
+#: table), are timed on the same physics: each replica (its own seed) is warmed for 0.02
+#: and timed for 0.1 collisions per particle, and the smaller gases run 10^5 / N replicas,
+#: so that every size times 10,000 collisions of needles in the same state. A gas at
+#: e = 0.8 cools and clusters, and its events per collision depend on that state (1,000
+#: needles, 30 seeds: 6.05 events and 4.60 crossings per collision over the 0.5-8.5 per
+#: particle that peers.py timed until 2026-12-24, 5.92 and 4.81 over 0.02-0.12), and a
+#: single small gas is a small sample (4.4-7.1 events per collision in successive windows
+#: of 500 collisions of seed 1): the window of 10^5 needles is limited by DynamO's speed
+#: to about 0.1 collisions per particle, so the smaller gases are made to match it.
+NEEDLE_WARM, NEEDLE_WINDOW, NEEDLE_SAMPLE = 0.02, 0.1, 100_000
 SCENES = {
-    "needles-1e3": ("needles", dict(n=1_000, density=0.72), 0.8, 0.5, 8_000, ("dynamo",),
-                    None),
-    "needles-1e4": ("needles", dict(n=10_000, density=0.72), 0.8, 0.2, 10_000, ("dynamo",),
-                    None),
-    "needles-1e5": ("needles", dict(n=100_000, density=0.72), 0.8, 0.02, 10_000,
-                    ("dynamo",), None),
-    "dense": ("needles", dict(n=20_000, side=12.0), 0.9, 0.05, 2_000, ("dynamo",), 2),
+    "needles-1e3": ("needles", dict(n=1_000, density=0.72), 0.8, NEEDLE_WARM, 100,
+                    ("dynamo",), None, 100),
+    "needles-1e4": ("needles", dict(n=10_000, density=0.72), 0.8, NEEDLE_WARM, 1_000,
+                    ("dynamo",), None, 10),
+    "needles-1e5": ("needles", dict(n=100_000, density=0.72), 0.8, NEEDLE_WARM, 10_000,
+                    ("dynamo",), None, 1),
+    "dense": ("needles", dict(n=20_000, side=12.0), 0.9, 0.05, 2_000, ("dynamo",), 2, 1),
     "spheres-1e4": ("spheres", dict(n=10_000, packing_fraction=0.30), 1.0, 1.0, 600_000,
-                    ("edmd-single", "edmd-cell", "dynamo"), None),
+                    ("edmd-single", "edmd-cell", "dynamo"), None, 1),
     "spheres-3.2e4": ("spheres", dict(n=32_000, packing_fraction=0.30), 1.0, 0.5, 600_000,
-                      ("edmd-single", "edmd-cell", "dynamo"), None),
+                      ("edmd-single", "edmd-cell", "dynamo"), None, 1),
     "spheres-1e5": ("spheres", dict(n=100_000, packing_fraction=0.30), 1.0, 0.5, 600_000,
-                    ("edmd-single", "edmd-cell", "dynamo"), None),
+                    ("edmd-single", "edmd-cell", "dynamo"), None, 1),
     "spheres-1e6": ("spheres", dict(n=1_000_000, packing_fraction=0.30), 1.0, 0.2, 1_200_000,
-                    ("edmd-single", "edmd-cell", "dynamo"), None),
+                    ("edmd-single", "edmd-cell", "dynamo"), None, 1),
 }
+for _name, _scene in SCENES.items():
+    if _name.startswith("needles-"):
+        # the same state and the same sample at every N (above)
+        assert _scene[4] == NEEDLE_WINDOW * _scene[1]["n"], _name
+        assert _scene[7] * _scene[1]["n"] == NEEDLE_SAMPLE, _name
 FULL = list(SCENES)
 #: left out of the full run unless named in --scenes with --skip "": DynamO loading and
 #: running a million spheres would take about a third of the run
 DEFAULT_SKIP = "spheres-1e6:dynamo"
 #: a few minutes: the two scenes of the issue's targets at N = 10^4 needles and 32,000
-#: spheres, with shorter windows
-QUICK = {"needles-1e4": 5_000, "spheres-3.2e4": 300_000}
+#: spheres, with shorter windows (sphere collisions) or fewer replicas (needles)
+QUICK = {"needles-1e4": dict(replicas=5), "spheres-3.2e4": dict(window=300_000)}
 PEER_NAMES = {"dynamo": "DynamO", "edmd-single": "EDMD Single", "edmd-cell": "EDMD Cell"}
 
 
@@ -294,73 +311,108 @@ def _pin(cpu):
 # Ours: one worker process per scene
 # ---------------------------------------------------------------------------------------
 
-def our_turn(base, restitution, warm, window):
-    """A turn of ours from the scene ``base``: warm up, then time ``window`` collisions.
+def _dispatch_cost(engine, calls=3):
+    """The CPU time of calls of ``engine.advance`` that process no event (``max_events=0``):
+    the Python wrapper and numba's dispatch of the engine's arrays, about 20 us, the same
+    at every ``N``. Taken out of every window, since a window of 100 collisions of 1,000
+    needles takes about 1 ms."""
+    times = []
+    for _ in range(calls):
+        start = time.thread_time()
+        engine.advance(max_events=0)
+        times.append(time.thread_time() - start)
+    return times
 
-    Returns the rate (collisions per second of the engine call, wall clock), the
-    collisions and wall time, the simulated times of the warm-up's end and of the
-    window, and the events per collision in the window (the engine's counters).
+
+def our_turn(bases, restitution, warm, window):
+    """A turn of ours: for each replica (a scene of ``bases``), warm up, then time
+    ``window`` collisions; the sums over the replicas.
+
+    Returns the rate (collisions per second of the thread's CPU time in the engine
+    calls, less the cost of the call itself, ``_dispatch_cost``; on the wall clock
+    likewise), the collisions, CPU and wall time, each replica's simulated times of the
+    warm-up's end and of the window, and the events per collision in the windows (the
+    engine's counters).
     """
     from ase_needles import EventDrivenDynamics
     from ase_needles.engine import Status
 
-    atoms = base.copy()
-    dyn = EventDrivenDynamics(atoms, 1.0, restitution=restitution, progress=False)
-    dyn.run_until(collisions=warm)
-    engine = dyn.engine
-    c0, t0, k0 = engine.collisions, engine.time, engine.counters()
-    start, start_cpu = time.perf_counter(), time.thread_time()
-    while engine.collisions < c0 + window:
-        status = engine.advance(collisions=c0 + window, max_events=10**9)
-        if status not in (Status.REACHED_COLLISIONS, Status.EVENT_BUDGET):
-            raise RuntimeError(f"our engine stopped with {status!r}")
-    wall, cpu = time.perf_counter() - start, time.thread_time() - start_cpu
-    k1 = engine.counters()
-    done = engine.collisions - c0
-    per = {k: (k1[k] - k0[k]) / done for k in ("events", "crossings", "invalidated",
-                                                "horizons", "pair_searches")}
-    return dict(rate=done / cpu, wall_rate=done / wall, collisions=done, wall=wall,
-                cpu=cpu, warm_time=t0,
-                sim_time=engine.time - t0, per_collision=per)
+    done, cpu, wall, calls, dispatch, times = 0, 0.0, 0.0, 0, [], []
+    counted = ("events", "crossings", "invalidated", "horizons", "pair_searches")
+    sums = dict.fromkeys(counted, 0)
+    for base in bases:
+        atoms = base.copy()
+        dyn = EventDrivenDynamics(atoms, 1.0, restitution=restitution, progress=False)
+        dyn.run_until(collisions=warm)
+        engine = dyn.engine
+        c0, t0, k0 = engine.collisions, engine.time, engine.counters()
+        start, start_cpu = time.perf_counter(), time.thread_time()
+        while engine.collisions < c0 + window:
+            status = engine.advance(collisions=c0 + window, max_events=10**9)
+            calls += 1
+            if status not in (Status.REACHED_COLLISIONS, Status.EVENT_BUDGET):
+                raise RuntimeError(f"our engine stopped with {status!r}")
+        wall += time.perf_counter() - start
+        cpu += time.thread_time() - start_cpu
+        k1 = engine.counters()
+        for k in counted:
+            sums[k] += k1[k] - k0[k]
+        done += engine.collisions - c0
+        times.append((t0, engine.time - t0))
+        dispatch += _dispatch_cost(engine)
+    call = statistics.median(dispatch)
+    net, net_wall = cpu - calls * call, wall - calls * call
+    return dict(rate=done / net, wall_rate=done / net_wall, collisions=done, wall=net_wall,
+                cpu=net, dispatch=call, calls=calls, replicas=times,
+                warm_time=times[0][0], sim_time=times[0][1],
+                per_collision={k: v / done for k, v in sums.items()})
 
 
 def worker(args):
-    """Build the scene, write the peers' files, warm the numba cache with one turn and
-    say ``ready``; then answer every ``go`` on standard input with one turn (JSON)."""
+    """Build the scene's replicas, write the peers' files, warm the numba cache with one
+    turn and say ``ready``; then answer every ``go`` on standard input with one turn
+    (JSON)."""
     if args.cpu is not None and hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {args.cpu})
-    kind, kwargs, e, warm_pp, window, _, _ = SCENES[args.worker]
+    kind, kwargs, e, warm_pp, window, _, _, replicas = SCENES[args.worker]
     window = args.window or window
+    replicas = args.replicas or replicas
     start = time.perf_counter()
-    base = build_scene(kind, kwargs)
+    # replica k is the scene of seed k + 1 (seed 1 alone where there is one)
+    bases = [build_scene(kind, kwargs, seed=k + 1) for k in range(replicas)]
     built = time.perf_counter() - start
-    n = len(base)
+    n = len(bases[0])
     warm = int(round(warm_pp * n))
     files = {}
     writes = args.writes.split(",") if args.writes else []
     if any(p.startswith("edmd") for p in writes):
-        files["edmd"] = os.path.join(args.files, "start.sph")
-        write_edmd(files["edmd"], base)
+        files["edmd"] = [os.path.join(args.files, f"start{k}.sph") for k in range(replicas)]
+        for path, base in zip(files["edmd"], bases, strict=True):
+            write_edmd(path, base)
     if "dynamo" in writes:
-        files["dynamo"] = os.path.join(args.files, "config.xml")
-        write_dynamo(files["dynamo"], base, e)
-    first = our_turn(base, e, warm, window)
-    print("ready " + json.dumps(dict(n=n, warm=warm, window=window, build_s=built,
-                                     files=files, first=first)), flush=True)
+        files["dynamo"] = [os.path.join(args.files, f"config{k}.xml")
+                           for k in range(replicas)]
+        for path, base in zip(files["dynamo"], bases, strict=True):
+            write_dynamo(path, base, e)
+    first = our_turn(bases, e, warm, window)
+    print("ready " + json.dumps(dict(n=n, warm=warm, window=window, replicas=replicas,
+                                     build_s=built, files=files, first=first)), flush=True)
     for line in sys.stdin:
         if line.strip() != "go":
             break
-        print(json.dumps(our_turn(base, e, warm, window)), flush=True)
+        print(json.dumps(our_turn(bases, e, warm, window)), flush=True)
 
 
 class Ours:
     """Our worker process for one scene (``worker``)."""
 
-    def __init__(self, scene, window, files, cpu, writes=()):
+    def __init__(self, scene, window, files, cpu, writes=(), replicas=None):
         cmd = [sys.executable, os.path.abspath(__file__), "--worker", scene,
                "--files", files, "--writes", ",".join(writes)]
         if window:
             cmd += ["--window", str(window)]
+        if replicas:
+            cmd += ["--replicas", str(replicas)]
         if cpu is not None:
             cmd += ["--cpu", str(cpu)]
         self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
@@ -555,12 +607,15 @@ _DYNAMO_STATUS = re.compile(r"Events (\d+)k, t ([-+.\deE]+)")
 def run_dynamo(dynarun, config, warm, window, workdir, cpu, print_every=None):
     """One timed DynamO run of ``warm + window`` of its events from ``config``.
 
-    Its status lines come every ``print_every`` events (flushed); each is time-stamped
-    here on arrival. The rate is the events from the first line at or after the warm-up
-    to the last line, over the wall time between them, times the share of collisions
-    among its events (from its output file).
+    Its status lines come every ``print_every`` events (flushed; by default a tenth of
+    the window, so that a window of 100 collisions has ten); each is time-stamped here on
+    arrival. Its lines give the events in thousands, so the ``k``-th line is taken as
+    ``k * print_every`` events (checked against them). The rate is the events from the
+    first line at or after the warm-up to the last line, over the CPU time (``/proc``,
+    in clock ticks) or wall time between them, times the share of collisions among its
+    events (from its output file).
     """
-    every = print_every or max(1000, (window // 10) // 1000 * 1000)
+    every = print_every or max(1, window // 10)
     warm = -(-warm // every) * every
     total = warm + -(-window // every) * every
     out_data = os.path.join(workdir, "output.xml")
@@ -576,7 +631,11 @@ def run_dynamo(dynarun, config, warm, window, workdir, cpu, print_every=None):
         text.append(line)
         m = _DYNAMO_STATUS.search(line)
         if m:
-            stamps.append((int(m[1]) * 1000, float(m[2]), now, cpu))
+            events = (len(stamps) + 1) * every
+            if not int(m[1]) * 1000 <= events < (int(m[1]) + 1) * 1000:
+                raise RuntimeError(f"DynamO's status line {len(stamps) + 1} says "
+                                   f"{m[1]}k events, not {events}:\n{line}")
+            stamps.append((events, float(m[2]), now, cpu))
     if proc.wait() != 0:
         raise RuntimeError("dynarun failed:\n" + "".join(text[-30:]))
     out = read_dynamo_output(out_data)
@@ -778,26 +837,49 @@ def check_spheres(edmd, cpu, n=10_000, time_span=2.0):
 # ---------------------------------------------------------------------------------------
 
 def peer_turn(peer, binary, files, info, workdir, cpu):
-    if peer.startswith("edmd"):
-        t_warm = info["first"]["warm_time"]
-        return run_edmd(binary, files["edmd"], t_warm, t_warm + info["first"]["sim_time"],
-                        workdir, cpu)
-    return run_dynamo(binary, files["dynamo"], info["warm"], info["window"], workdir, cpu)
+    """One turn of a peer: a run of each replica, the same warm-up and window as ours
+    (EDMD: their simulated times in our first turn), summed over the replicas."""
+    runs = []
+    for k in range(info["replicas"]):
+        if peer.startswith("edmd"):
+            t_warm, t_window = info["first"]["replicas"][k]
+            runs.append(run_edmd(binary, files["edmd"][k], t_warm, t_warm + t_window,
+                                 workdir, cpu))
+        else:
+            runs.append(run_dynamo(binary, files["dynamo"][k], info["warm"], info["window"],
+                                   workdir, cpu))
+    if len(runs) == 1:
+        return runs[0]
+    total = dict(runs[0])
+    for key in ("collisions", "wall", "cpu", "sim_time", "sim_time_total", "events", "core",
+                "runtime"):
+        if key in total:
+            total[key] = sum(r[key] for r in runs)
+    if "counters" in total:
+        total["counters"] = {key: sum(r["counters"].get(key, 0) for r in runs)
+                             for key in set().union(*(r["counters"] for r in runs))}
+    total["rate"] = total["collisions"] / total["cpu"]
+    total["wall_rate"] = total["collisions"] / total["wall"]
+    return total
 
 
-def measure_scene(scene, peers, args, window, progress):
+def measure_scene(scene, peers, args, progress):
     """The paired turns of one scene: ``(info, {peer: [(ours turn, peer turn), ...]})``."""
     wanted = [p for p in SCENES[scene][5] if p in peers and f"{scene}:{p}" not in args.skip]
     pairs = {p: [] for p in wanted}
+    quick = QUICK.get(scene, {}) if args.quick else {}
     with tempfile.TemporaryDirectory(prefix="peers-") as tmp:
-        ours = Ours(scene, window, tmp, args.cpu, writes=wanted)
+        ours = Ours(scene, quick.get("window"), tmp, args.cpu, writes=wanted,
+                    replicas=quick.get("replicas"))
         try:
             info = ours.info
-            progress.write(f"{scene}: N={info['n']}, scene built in {info['build_s']:.1f} s; "
-                           f"warm-up {info['warm']} collisions (t = "
-                           f"{info['first']['warm_time']:.4g}), window {info['window']} "
-                           f"(t = {info['first']['sim_time']:.4g}); first turn "
-                           f"{info['first']['rate']:,.0f}/s")
+            first = info["first"]
+            progress.write(f"{scene}: N={info['n']}, {info['replicas']} replica(s) built in "
+                           f"{info['build_s']:.1f} s; each warmed for {info['warm']} "
+                           f"collisions (t = {first['warm_time']:.4g}), window "
+                           f"{info['window']} (t = {first['sim_time']:.4g}); first turn "
+                           f"{first['rate']:,.0f}/s (an engine call's own cost "
+                           f"{1e6 * first['dispatch']:.1f} us, taken out)")
             for r in range(SCENES[scene][6] or args.rounds):
                 for j, peer in enumerate(wanted):
                     got = {}
@@ -904,6 +986,7 @@ def main(argv=None):
     parser.add_argument("--files", help=argparse.SUPPRESS)
     parser.add_argument("--writes", help=argparse.SUPPRESS)
     parser.add_argument("--window", type=int, help=argparse.SUPPRESS)
+    parser.add_argument("--replicas", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.worker:
         worker(args)
@@ -948,8 +1031,7 @@ def main(argv=None):
     try:
         with tqdm(total=total, desc="turns", file=sys.stderr) as progress:
             for scene in scenes:
-                window = QUICK.get(scene) if args.quick else None
-                results[scene] = measure_scene(scene, peers, args, window, progress)
+                results[scene] = measure_scene(scene, peers, args, progress)
     except KeyboardInterrupt:
         print("interrupted: the table holds the scenes finished", file=sys.stderr)
     load1 = os.getloadavg()
