@@ -78,6 +78,7 @@ Run:  python benchmarks/peers.py [--quick] [--markdown FILE] [--rounds 3] [--cpu
 import argparse
 import bz2
 import datetime
+import gc
 import json
 import math
 import os
@@ -346,6 +347,8 @@ def our_turn(bases, restitution, warm, window):
         dyn.run_until(collisions=warm)
         engine = dyn.engine
         c0, t0, k0 = engine.collisions, engine.time, engine.counters()
+        # no collection of the hundred engines' garbage inside a window of 1 ms
+        gc.disable()
         start, start_cpu = time.perf_counter(), time.thread_time()
         while engine.collisions < c0 + window:
             status = engine.advance(collisions=c0 + window, max_events=10**9)
@@ -354,6 +357,7 @@ def our_turn(bases, restitution, warm, window):
                 raise RuntimeError(f"our engine stopped with {status!r}")
         wall += time.perf_counter() - start
         cpu += time.thread_time() - start_cpu
+        gc.enable()
         k1 = engine.counters()
         for k in counted:
             sums[k] += k1[k] - k0[k]
