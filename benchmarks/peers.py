@@ -867,40 +867,60 @@ def peer_turn(peer, binary, files, info, workdir, cpu):
     return total
 
 
-def measure_scene(scene, peers, args, progress):
-    """The paired turns of one scene: ``(info, {peer: [(ours turn, peer turn), ...]})``."""
-    wanted = [p for p in SCENES[scene][5] if p in peers and f"{scene}:{p}" not in args.skip]
-    pairs = {p: [] for p in wanted}
-    quick = QUICK.get(scene, {}) if args.quick else {}
-    with tempfile.TemporaryDirectory(prefix="peers-") as tmp:
-        ours = Ours(scene, quick.get("window"), tmp, args.cpu, writes=wanted,
-                    replicas=quick.get("replicas"))
-        try:
+def measure(scenes, peers, args, progress, tmp):
+    """The paired turns of the scenes, round by round: ``{scene: (info, {peer: [(ours
+    turn, peer turn), ...]})}``, the ``r``-th pair of every scene from round ``r``.
+
+    Every scene's worker is started first; then each round runs every scene's pairs (the
+    scenes in order, in reverse order in the next round), so that the turns a growth
+    compares (``summarise``) are taken in the same minute, not a whole scene's rounds
+    apart: the load of this machine drifts by 10-20% from one scene to the next."""
+    workers, results = {}, {}
+    try:
+        for scene in scenes:
+            wanted = [p for p in SCENES[scene][5] if p in peers and f"{scene}:{p}" not in
+                      args.skip]
+            quick = QUICK.get(scene, {}) if args.quick else {}
+            files = os.path.join(tmp, scene)
+            os.makedirs(files)
+            ours = Ours(scene, quick.get("window"), files, args.cpu, writes=wanted,
+                        replicas=quick.get("replicas"))
+            workers[scene] = (ours, wanted, files)
             info = ours.info
             first = info["first"]
+            results[scene] = (info, {p: [] for p in wanted})
             progress.write(f"{scene}: N={info['n']}, {info['replicas']} replica(s) built in "
                            f"{info['build_s']:.1f} s; each warmed for {info['warm']} "
                            f"collisions (t = {first['warm_time']:.4g}), window "
                            f"{info['window']} (t = {first['sim_time']:.4g}); first turn "
                            f"{first['rate']:,.0f}/s (an engine call's own cost "
                            f"{1e6 * first['dispatch']:.1f} us, taken out)")
-            for r in range(SCENES[scene][6] or args.rounds):
+        for r in range(max(SCENES[s][6] or args.rounds for s in scenes)):
+            order = [s for s in (scenes if r % 2 == 0 else scenes[::-1])
+                     if r < (SCENES[s][6] or args.rounds)]
+            for k, scene in enumerate(order):
+                ours, wanted, files = workers[scene]
+                info, pairs = results[scene]
                 for j, peer in enumerate(wanted):
                     got = {}
-                    for who in ((0, 1) if (r + j) % 2 == 0 else (1, 0)):
+                    # peer first, then ours, then ours of the next scene: our turns of
+                    # two scenes side by side (and the peers' two of ours apart); as the
+                    # order of the scenes turns round, each scene's pair does too
+                    for who in ((1, 0) if (k + j) % 2 == 0 else (0, 1)):
                         if who == 0:
                             got[0] = ours.turn()
                         else:
-                            got[1] = peer_turn(peer, peers[peer], info["files"], info, tmp,
+                            got[1] = peer_turn(peer, peers[peer], info["files"], info, files,
                                                args.cpu)
                         progress.update()
                     pairs[peer].append((got[0], got[1]))
                     progress.write(f"  {scene} round {r + 1} {PEER_NAMES[peer]}: ours "
                                    f"{got[0]['rate']:,.0f}/s, peer {got[1]['rate']:,.0f}/s, "
                                    f"ratio {got[0]['rate'] / got[1]['rate']:.2f}")
-        finally:
+    finally:
+        for ours, _, _ in workers.values():
             ours.close()
-    return info, pairs
+    return results
 
 
 def _spread(values):
@@ -946,10 +966,14 @@ def summarise(results):
                 lo = medians[(kind, peer, small[0]["n"])]
                 hi = medians[(kind, peer, large[0]["n"])]
                 # cost per collision is 1/rate: its growth is the small scene's rate over
-                # the large one's
+                # the large one's; per round, from turns minutes apart (``measure``)
+                rounds = list(zip(small[1][peer], large[1][peer], strict=True))
+                ours = _spread([a[0]["rate"] / b[0]["rate"] for a, b in rounds])
+                theirs = _spread([a[1]["rate"] / b[1]["rate"] for a, b in rounds])
                 growth.append(f"| {kind} | {small[0]['n']:,} -> {large[0]['n']:,} | "
-                              f"{PEER_NAMES[peer]} | x{lo[0] / hi[0]:.2f} | "
-                              f"x{lo[1] / hi[1]:.2f} |")
+                              f"{PEER_NAMES[peer]} | **x{ours[0]:.2f}** ({ours[1]:.2f}-"
+                              f"{ours[2]:.2f}) | x{lo[0] / hi[0]:.2f} | x{theirs[0]:.2f} "
+                              f"({theirs[1]:.2f}-{theirs[2]:.2f}) | x{lo[1] / hi[1]:.2f} |")
     return rows, growth
 
 
@@ -1033,11 +1057,11 @@ def main(argv=None):
     total = sum(2 * (SCENES[s][6] or rounds) * len([p for p in SCENES[s][5] if p in peers
                                   and f"{s}:{p}" not in args.skip]) for s in scenes)
     try:
-        with tqdm(total=total, desc="turns", file=sys.stderr) as progress:
-            for scene in scenes:
-                results[scene] = measure_scene(scene, peers, args, progress)
+        with (tqdm(total=total, desc="turns", file=sys.stderr) as progress,
+              tempfile.TemporaryDirectory(prefix="peers-") as tmp):
+            results = measure(scenes, peers, args, progress, tmp)
     except KeyboardInterrupt:
-        print("interrupted: the table holds the scenes finished", file=sys.stderr)
+        print("interrupted: no table", file=sys.stderr)
     load1 = os.getloadavg()
     rows, growth = summarise(results)
     lines = [
@@ -1052,8 +1076,9 @@ def main(argv=None):
         *rows,
     ]
     if growth:
-        lines += ["", "| scenes | `N` | peer | our cost per collision grows | "
-                  "the peer's grows |", "|---|---|---|---|---|", *growth]
+        lines += ["", "| scenes | `N` | peer | our cost per collision grows: median of the "
+                  "rounds (range) | of the medians | the peer's: rounds | of the medians |",
+                  "|---|---|---|---|---|---|---|", *growth]
     if checks:
         lines += ["", "Physics check of the scene files, before timing:", ""]
         lines += [f"- {c}" for c in checks]
