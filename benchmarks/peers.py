@@ -36,24 +36,33 @@ excluded.
 
 The same scene for every code
 -----------------------------
-Each scene is built once by our builders (``needle_gas``, ``sphere_gas``, ``seed=1``) and
-relabelled along the Morton curve of our engine's cells (the order our engine uses
-internally, so every code starts with the same memory layout); positions, velocities,
-axes, angular velocities, lengths, inertias, diameters, the box and the restitution are
-written to DynamO's XML and EDMD's start file at full double precision. Every turn of
-every code starts from that state, is warmed up and then timed over a window:
+Each scene is built by our builders (``needle_gas``, ``sphere_gas``; ``seed=1``, or seeds
+1 to ``R`` for ``R`` replicas) and relabelled along the Morton curve of our engine's
+cells (the order our engine uses internally, so every code starts with the same memory
+layout); positions, velocities, axes, angular velocities, lengths, inertias, diameters,
+the box and the restitution are written to DynamO's XML and EDMD's start file at full
+double precision. Every turn of every code starts from that state, is warmed up and then
+timed over a window, replica by replica, and sums the replicas' collisions and times:
 
 - ours: a fresh ``EventDrivenDynamics`` on a copy of the scene, run for the warm-up
   collisions, then ``engine.advance`` for the window's collisions (the thread's CPU
-  time and the wall clock around the engine call, the collisions from the engine's
-  counters; the numba cache is warmed by a first turn that is not counted);
+  time and the wall clock around the engine call, less the cost of a call that
+  processes nothing, about 20 us, measured in the same turn; the collisions from the
+  engine's counters; no garbage collection inside the window; the numba cache is
+  warmed by a first turn that is not counted);
 - EDMD: warmed for the simulated time ours took for its warm-up, timed to the end of
   the simulated time of ours' window (its own clock);
 - DynamO: run for the same warm-up and window collisions; its periodic status lines
-  (every ``print-events`` events, flushed) are time-stamped here as they arrive, and the
+  (every tenth of the window, flushed) are time-stamped here as they arrive, and the
   rate is the events between the line at the end of the warm-up and the last one over
   the CPU time (``/proc``) or wall time between them, times the collisions' share of its
   events (the ``CORE`` events of its output file over its event count).
+
+The needle gases of the growth (``needles-1e3``, ``-1e4``, ``-1e5``) are timed on the
+same physics: ``10^5 / N`` replicas, each warmed for 0.02 and timed for 0.1 collisions
+per particle, so that every size times 10,000 collisions of needles in the same state of
+the cooling gas (``SCENES``: a long window at ``10^3`` timed a cooler, more clustered gas
+than the short one at ``10^5`` could, and one small gas is a small sample).
 
 The rates are per second of each process's CPU time: on a shared machine a process gets
 anything from a fraction of a core to all of it. The ratios on the wall clock are
@@ -61,8 +70,12 @@ printed beside them.
 
 The turns are paired: in each round, for each peer, ours and the peer take one turn each
 (who goes first alternates), and the ratio of the pair is ours / peer. All processes run
-on one core (``--cpu``, default the last). The table gives per scene and peer the median
-ratio of the rounds with its range, and each code's median rate.
+on one core (``--cpu``, default the last). Every scene's worker is started before the
+first round, and each round runs every scene (in reverse order in every other round,
+our turns of two neighbouring scenes side by side), so that the growth of a cost with
+``N`` is also a ratio of turns taken in the same minute: it is given per round, median
+and range, beside the ratio of the medians. The table gives per scene and peer the
+median ratio of the rounds with its range, and each code's median rate.
 
 Before anything is timed, a check (``--no-check`` skips it) compares the physics of the scene
 files with ours: the collisions per needle per unit time of an elastic needle gas in
