@@ -119,28 +119,45 @@ def _pair_time(p, bk, i, j, shift, now, horizon):
             _defer(bk, j, r, v, speed, lo, bound, stepped, hi, uj, pj, wnj, length_j)
         return np.inf, PairStatus.REJECTED
     # the pair that has just collided: its contact may persist, so the windows only
-    # bound the search after the separation test
+    # bound the search after the separation test. Both partners' predictions take it in
+    # one frame, (lower label, higher label), so that they agree to the last bit: the
+    # contact function's normal (nk.line_normal) and conservative advancement's rod
+    # distance round differently with the rods' roles swapped
     uj = nk.rotate_axis(row(p.axis, j), wj, dtj)
+    first = i < j
+    sign = 1.0 if first else -1.0
+    r_f = scale(sign, r)
+    v_f = scale(sign, v)
+    u1 = ui if first else uj
+    u2 = uj if first else ui
+    w1 = wi if first else wj
+    w2 = wj if first else wi
+    length_1 = length_i if first else length_j
+    length_2 = length_j if first else length_i
     tau_start = 0.0
     tau_c = bk.tlast[i] - now
-    r_c = axpy(tau_c, v, r)
+    r_c = axpy(tau_c, v_f, r_f)
     if dot(r_c, r_c) < 4.0 * reach * reach:
         # the pair's last collision was with each other, in this image (any other image
         # was at least box - reach >= 2 reach away then): search from where it has
-        # cleared the contact, or touch again at once if it is not parting
+        # cleared the contact, or touch again at once if it is not parting (the side of
+        # f that it came from is the same in either frame)
         start = nk.separation_start(
-            r_c, v, nk.rotate_axis(ui, wi, tau_c), wi, nk.rotate_axis(uj, wj, tau_c), wj,
-            length_i, length_j, bk.last_side[i])
+            r_c, v_f, nk.rotate_axis(u1, w1, tau_c), w1, nk.rotate_axis(u2, w2, tau_c), w2,
+            length_1, length_2, bk.last_side[i])
         if start < 0.0:
             return max(now, now + tau_c), PairStatus.SEARCHED
         if start == np.inf:
             # no rotation: f is linear, moves away for ever
             return np.inf, PairStatus.SEARCHED
         tau_start = max(0.0, tau_c + start)
-    tau, status = nk.search_framed(r, v, norm(v), ui, nk.sweep(ui, wi, wni, invi), wni, uj,
-                                   nk.sweep(uj, wj, wnj, invj), wnj, length_i, length_j,
-                                   max(lo, tau_start), hi, st.graze, st.ca_steps,
-                                   st.ca_switch, -np.inf)
+    lo = max(lo, tau_start)
+    pi = nk.sweep(ui, wi, wni, invi)
+    pj = nk.sweep(uj, wj, wnj, invj)
+    tau, status = nk.search_framed(
+        r_f, v_f, norm(v), u1, pi if first else pj, wni if first else wnj, u2,
+        pj if first else pi, wnj if first else wni, length_1, length_2, lo, hi, st.graze,
+        st.ca_steps, st.ca_switch, -np.inf)
     return now + tau, PairStatus.UNDECIDED if status == 1 else PairStatus.SEARCHED
 
 
