@@ -266,8 +266,9 @@ class EventEngine:
             # columns (models.needles._defer): relative position (3), bound, end,
             # partner's axis (3), start, relative velocity (3), partner's rotation
             # frame (3) and length, whether the bound is a step taken, the partner's
-            # |w|, |v|
-            scan_val=np.zeros((scan, 19)),
+            # |w|, |v|; and one row more, the last, for the model's own use between
+            # the two predictions of a collision (models.needles._recall)
+            scan_val=np.zeros((scan + 1, 19)),
             **a,
         )
         self.book.counters[0]["collisions"] = collisions

@@ -13,7 +13,8 @@ The engine's hooks (``engine.hooks``) are the functions of ``KERNELS``:
   step on the rod-rod distance, after which the pair waits in the engine's scratch space
   (``_defer``) for ``finish_scan``, which searches the waiting pairs earliest first and
   stops at the first that cannot beat the contact found. The pair that has just collided
-  is searched at once, from where it has cleared the contact;
+  is searched at once, from where it has cleared the contact, by the first of the two
+  partners to predict; the second takes what that search returned (``_recall``);
 - ``collide``: the smooth rule (impulse along ``u1 x u2``) or the rough one (the full
   solve of ``M J = V' - V``), chosen by the collision law's type at compile time.
 """
@@ -152,13 +153,70 @@ def _pair_time(p, bk, i, j, shift, now, horizon):
             return np.inf, PairStatus.SEARCHED
         tau_start = max(0.0, tau_c + start)
     lo = max(lo, tau_start)
+    known, tau, status = _recall(bk, i, j, r_f, v_f, lo, hi, now)
+    if known:
+        return now + tau, PairStatus.UNDECIDED if status == 1 else PairStatus.REJECTED
     pi = nk.sweep(ui, wi, wni, invi)
     pj = nk.sweep(uj, wj, wnj, invj)
     tau, status = nk.search_framed(
         r_f, v_f, norm(v), u1, pi if first else pj, wni if first else wnj, u2,
         pj if first else pi, wnj if first else wni, length_1, length_2, lo, hi, st.graze,
         st.ca_steps, st.ca_switch, -np.inf)
+    _remember(bk, i, j, r_f, v_f, lo, hi, now, tau, status)
     return now + tau, PairStatus.UNDECIDED if status == 1 else PairStatus.SEARCHED
+
+
+@njit(**JIT, inline="always")
+def _remember(bk, i, j, r, v, lo, hi, now, tau, status):
+    """Keep the search of the pair that has just collided, made by the first of the two
+    partners to predict, for the second (``_recall``): what it was given (``r, v`` in
+    the pair's frame, the window ``[lo, hi)``; the rest is the partners' state, which
+    their collision counters key) and what it returned. Kept in the last row of
+    ``scan_val``, which ``_defer`` never reaches (a prediction defers at most ``n - 1``
+    pairs)."""
+    m = bk.scan_val[bk.scan_val.shape[0] - 1]
+    m[0] = i
+    m[1] = j
+    m[2] = now
+    m[3] = bk.coll_count[i]
+    m[4] = bk.coll_count[j]
+    m[5] = r[0]
+    m[6] = r[1]
+    m[7] = r[2]
+    m[8] = v[0]
+    m[9] = v[1]
+    m[10] = v[2]
+    m[11] = lo
+    m[12] = hi
+    m[13] = tau
+    m[14] = status
+
+
+@njit(**JIT, inline="always")
+def _recall(bk, i, j, r, v, lo, hi, now):
+    """``(known, tau, status)``: the search of the pair kept by ``j``'s prediction
+    (``_remember``) if it was given exactly what ``i``'s would be, so that it returned
+    what ``i``'s would return, to the last bit; ``known`` is ``False`` otherwise.
+
+    After a collision both partners predict in full at its instant, and each searches
+    the pair in the same frame (``_pair_time``): with the same rods' state (neither
+    partner has changed course since: their collision counters), the same ``r``, ``v``
+    (exactly: the negation of a difference rounds as the difference; across a periodic
+    or sliding image the two partners may round the image's shift apart) and the same
+    window (the search horizon; a wall or the shear's cap of one partner's prediction
+    may cut its window shorter). The search it saves is the costly one of a
+    prediction's: it starts at the contact, a graze of the rods, in the smallest
+    steps."""
+    m = bk.scan_val[bk.scan_val.shape[0] - 1]
+    # at the instant of their collision (a time in the clock's frame: one kept before a
+    # synchronisation shifted the clock matches no later collision but by a coincidence
+    # of all the bits of two times)
+    known = (m[0] == j and m[1] == i and m[2] == now and now == bk.tlast[i]
+             and m[3] == bk.coll_count[j] and m[4] == bk.coll_count[i]
+             and m[5] == r[0] and m[6] == r[1] and m[7] == r[2]
+             and m[8] == v[0] and m[9] == v[1] and m[10] == v[2]
+             and m[11] == lo and m[12] == hi)
+    return known, m[13], np.int64(m[14])
 
 
 @njit(**JIT, inline="always")
