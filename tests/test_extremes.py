@@ -609,14 +609,11 @@ def test_gas_extremes(name, restitution):
 # collisions, the times scaled by 2^-26 to 1e-14, the positions identical bit for bit.
 
 
-def test_deep_cooling_to_1e_minus_16():
-    """64 needles at n L^3 = 0.5, e = 0.5, sampled at log-spaced times until the energy
-    is 1e-16 of its start: that takes ~17,000 collisions and 1.8e9 initial mean free times.
-    Every sample is finite, in the box and later than the one before; over the last four
-    decades of time E ~ t^-2 (Haff's law for needles: fitted exponent within 0.1 of -2,
-    E t^2 within 25% of the theory's). Then the rescaling test above, with the 2000 collisions
-    on either side recorded and checked for pass-throughs."""
-    atoms = needle_gas(64, 0.5, seed=2)
+def _deep_cooling_run(seed):
+    """64 needles at n L^3 = 0.5, e = 0.5 cooled to E/E0 = 1e-16 (``run_log``), each
+    sample checked and the cooling checked against Haff's law; ``(atoms, dynamics, tau0,
+    E t^2 over the theory's)``."""
+    atoms = needle_gas(64, 0.5, seed=seed)
     tau0 = mean_free_time(atoms)
     dyn = EventDrivenDynamics(atoms, tau0, restitution=0.5, progress=False)
     box = np.diag(atoms.cell)
@@ -637,16 +634,33 @@ def test_deep_cooling_to_1e_minus_16():
     assert late.sum() >= 16
     slope = np.polyfit(np.log(t[late]), np.log(e[late]), 1)[0]
     assert slope == pytest.approx(-2.0, abs=0.1)
-    # and the amplitude is the theory's: E t^2 (geometric mean over the stage) against
-    # cooling_curve's, 182 here. Measured over seeds 1-20: 1.00-1.17 of it, the mean
-    # +10% (the anisotropy that puts the Fig. 2 scene 4% high is stronger at e = 0.5),
-    # single runs of 64 needles scattering by 5%
+    stats = dyn.statistics()
+    assert stats["search_failures"] == 0 and stats["events"] < 10 * stats["collisions"]
     th_tr, th_rot = theory.cooling_curve(t[late] * tau0, restitution=0.5, density=0.5)
     th_et2 = (1.5 * th_tr + th_rot) / 2.5 * t[late] ** 2
     et2 = np.exp(np.mean(np.log(e[late] * t[late] ** 2)))
-    assert et2 == pytest.approx(np.exp(np.mean(np.log(th_et2))), rel=0.25)
-    stats = dyn.statistics()
-    assert stats["search_failures"] == 0 and stats["events"] < 10 * stats["collisions"]
+    return atoms, dyn, tau0, et2 / np.exp(np.mean(np.log(th_et2)))
+
+
+def test_deep_cooling_to_1e_minus_16():
+    """64 needles at n L^3 = 0.5, e = 0.5, sampled at log-spaced times until the energy
+    is 1e-16 of its start: that takes ~17,000 collisions and 1.8e9 initial mean free times.
+    Every sample is finite, in the box and later than the one before; over the last four
+    decades of time E ~ t^-2 (Haff's law for needles: fitted exponent within 0.1 of -2,
+    E t^2 within 25% of the theory's, on the mean of four such runs). Then the rescaling
+    test above, with the 2000 collisions on either side recorded and checked for
+    pass-throughs."""
+    atoms, _, tau0, ratio = _deep_cooling_run(2)
+    ratios = [ratio] + [_deep_cooling_run(seed)[3] for seed in (3, 4, 5)]
+    # the amplitude is the theory's: E t^2 (geometric mean over the stage) against
+    # cooling_curve's, 182 for seed 2. Measured over seeds 1-20: 1.04-1.20 of it on
+    # d68b572 (mean 1.114, standard deviation 0.048), 1.02-1.26 after the just-collided
+    # pair was taken in one frame by both partners (1.108, 0.058; other trajectories
+    # from the last bits on): +11% (the anisotropy that puts the Fig. 2 scene 4% high is
+    # stronger at e = 0.5), and one run scatters by 5-6%, which puts a single run's
+    # bound 2.5 scatters away (seed 2 alone failed it at 1.258); the mean of four runs
+    # halves the scatter
+    assert np.exp(np.mean(np.log(ratios))) == pytest.approx(1.0, rel=0.25)
 
     scale = 2.0**26
     fast = atoms.copy()
