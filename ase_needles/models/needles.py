@@ -13,7 +13,8 @@ The engine's hooks (``engine.hooks``) are the functions of ``KERNELS``:
   step on the rod-rod distance, after which the pair waits in the engine's scratch space
   (``_defer``) for ``finish_scan``, which searches the waiting pairs earliest first and
   stops at the first that cannot beat the contact found. The pair that has just collided
-  is searched at once, from where it has cleared the contact;
+  is searched at once, from where it has cleared the contact, by the first of the two
+  partners to predict; the second takes what that search returned (``_recall``);
 - ``collide``: the smooth rule (impulse along ``u1 x u2``) or the rough one (the full
   solve of ``M J = V' - V``), chosen by the collision law's type at compile time.
 """
@@ -119,29 +120,103 @@ def _pair_time(p, bk, i, j, shift, now, horizon):
             _defer(bk, j, r, v, speed, lo, bound, stepped, hi, uj, pj, wnj, length_j)
         return np.inf, PairStatus.REJECTED
     # the pair that has just collided: its contact may persist, so the windows only
-    # bound the search after the separation test
+    # bound the search after the separation test. Both partners' predictions take it in
+    # one frame, (lower label, higher label), so that they agree to the last bit: the
+    # contact function's normal (nk.line_normal) and conservative advancement's rod
+    # distance round differently with the rods' roles swapped
     uj = nk.rotate_axis(row(p.axis, j), wj, dtj)
+    first = i < j
+    sign = 1.0 if first else -1.0
+    r_f = scale(sign, r)
+    v_f = scale(sign, v)
+    u1 = ui if first else uj
+    u2 = uj if first else ui
+    w1 = wi if first else wj
+    w2 = wj if first else wi
+    length_1 = length_i if first else length_j
+    length_2 = length_j if first else length_i
     tau_start = 0.0
     tau_c = bk.tlast[i] - now
-    r_c = axpy(tau_c, v, r)
+    r_c = axpy(tau_c, v_f, r_f)
     if dot(r_c, r_c) < 4.0 * reach * reach:
         # the pair's last collision was with each other, in this image (any other image
         # was at least box - reach >= 2 reach away then): search from where it has
-        # cleared the contact, or touch again at once if it is not parting
+        # cleared the contact, or touch again at once if it is not parting (the side of
+        # f that it came from is the same in either frame)
         start = nk.separation_start(
-            r_c, v, nk.rotate_axis(ui, wi, tau_c), wi, nk.rotate_axis(uj, wj, tau_c), wj,
-            length_i, length_j, bk.last_side[i])
+            r_c, v_f, nk.rotate_axis(u1, w1, tau_c), w1, nk.rotate_axis(u2, w2, tau_c), w2,
+            length_1, length_2, bk.last_side[i])
         if start < 0.0:
             return max(now, now + tau_c), PairStatus.SEARCHED
         if start == np.inf:
             # no rotation: f is linear, moves away for ever
             return np.inf, PairStatus.SEARCHED
         tau_start = max(0.0, tau_c + start)
-    tau, status = nk.search_framed(r, v, norm(v), ui, nk.sweep(ui, wi, wni, invi), wni, uj,
-                                   nk.sweep(uj, wj, wnj, invj), wnj, length_i, length_j,
-                                   max(lo, tau_start), hi, st.graze, st.ca_steps,
-                                   st.ca_switch, -np.inf)
+    lo = max(lo, tau_start)
+    known, tau, status = _recall(bk, i, j, r_f, v_f, lo, hi, now)
+    if known:
+        return now + tau, PairStatus.UNDECIDED if status == 1 else PairStatus.REJECTED
+    pi = nk.sweep(ui, wi, wni, invi)
+    pj = nk.sweep(uj, wj, wnj, invj)
+    tau, status = nk.search_framed(
+        r_f, v_f, norm(v), u1, pi if first else pj, wni if first else wnj, u2,
+        pj if first else pi, wnj if first else wni, length_1, length_2, lo, hi, st.graze,
+        st.ca_steps, st.ca_switch, -np.inf)
+    _remember(bk, i, j, r_f, v_f, lo, hi, now, tau, status)
     return now + tau, PairStatus.UNDECIDED if status == 1 else PairStatus.SEARCHED
+
+
+@njit(**JIT, inline="always")
+def _remember(bk, i, j, r, v, lo, hi, now, tau, status):
+    """Keep the search of the pair that has just collided, made by the first of the two
+    partners to predict, for the second (``_recall``): what it was given (``r, v`` in
+    the pair's frame, the window ``[lo, hi)``; the rest is the partners' state, which
+    their collision counters key) and what it returned. Kept in the last row of
+    ``scan_val``, which ``_defer`` never reaches (a prediction defers at most ``n - 1``
+    pairs)."""
+    m = bk.scan_val[bk.scan_val.shape[0] - 1]
+    m[0] = i
+    m[1] = j
+    m[2] = now
+    m[3] = bk.coll_count[i]
+    m[4] = bk.coll_count[j]
+    m[5] = r[0]
+    m[6] = r[1]
+    m[7] = r[2]
+    m[8] = v[0]
+    m[9] = v[1]
+    m[10] = v[2]
+    m[11] = lo
+    m[12] = hi
+    m[13] = tau
+    m[14] = status
+
+
+@njit(**JIT, inline="always")
+def _recall(bk, i, j, r, v, lo, hi, now):
+    """``(known, tau, status)``: the search of the pair kept by ``j``'s prediction
+    (``_remember``) if it was given exactly what ``i``'s would be, so that it returned
+    what ``i``'s would return, to the last bit; ``known`` is ``False`` otherwise.
+
+    After a collision both partners predict in full at its instant, and each searches
+    the pair in the same frame (``_pair_time``): with the same rods' state (neither
+    partner has changed course since: their collision counters), the same ``r``, ``v``
+    (exactly: the negation of a difference rounds as the difference; across a periodic
+    or sliding image the two partners may round the image's shift apart) and the same
+    window (the search horizon; a wall or the shear's cap of one partner's prediction
+    may cut its window shorter). The search it saves is the costly one of a
+    prediction's: it starts at the contact, a graze of the rods, in the smallest
+    steps."""
+    m = bk.scan_val[bk.scan_val.shape[0] - 1]
+    # at the instant of their collision (a time in the clock's frame: one kept before a
+    # synchronisation shifted the clock matches no later collision but by a coincidence
+    # of all the bits of two times)
+    known = (m[0] == j and m[1] == i and m[2] == now and now == bk.tlast[i]
+             and m[3] == bk.coll_count[j] and m[4] == bk.coll_count[i]
+             and m[5] == r[0] and m[6] == r[1] and m[7] == r[2]
+             and m[8] == v[0] and m[9] == v[1] and m[10] == v[2]
+             and m[11] == lo and m[12] == hi)
+    return known, m[13], np.int64(m[14])
 
 
 @njit(**JIT, inline="always")
