@@ -43,6 +43,13 @@ SCENES = {
     "needles-1e5": ("needle_gas", dict(n=100_000, density=0.72, seed=1), 0.8, 0.2, 2500),
     "dense": ("needle_gas", dict(n=20_000, side=12.0, seed=1), 0.9, 1, 1000),
     "spheres": ("sphere_gas", dict(n=32_000, packing_fraction=0.30, seed=1), 1.0, 2, 20_000),
+    # the spheres of peers.py's growth, 10^4 -> 10^6
+    "spheres-1e4": ("sphere_gas", dict(n=10_000, packing_fraction=0.30, seed=1), 1.0, 2,
+                    20_000),
+    "spheres-1e5": ("sphere_gas", dict(n=100_000, packing_fraction=0.30, seed=1), 1.0, 1,
+                    20_000),
+    "spheres-1e6": ("sphere_gas", dict(n=1_000_000, packing_fraction=0.30, seed=1), 1.0,
+                    0.2, 20_000),
     "spinning-spheres": ("sphere_gas", dict(n=32_000, packing_fraction=0.30, seed=1,
                                              rot_temperature=1.0), 1.0, 2, 20_000),
     # the same scenes closed along z by elastic walls (docs/walls.md): against the
