@@ -424,10 +424,6 @@ def predict_event(p, bk, boundary, i, now, direction, update_tree, shear):
     unlucky (``docs/performance.md``, "Spheres: where a collision's time goes")."""
 
 
-def _call_predict(p, bk, boundary, i, now, direction, update_tree, shear):
-    _predict(p, bk, boundary, i, now, direction, update_tree, shear)
-
-
 def _renamed(f, name):
     """A copy of the Python function ``f`` under the name ``name``: numba compiles and
     caches it apart from ``f`` (its cache files are named after the function)."""
@@ -445,8 +441,17 @@ _predict_inlined = _renamed(_predict.py_func, "_predict_inlined")
 
 
 @overload(predict_event, jit_options=FORCE_INLINE)
-def _ov_predict_event(p, bk, boundary, i, now, direction, update_tree, shear):
-    return _predict_inlined if inline_prediction(p) else _call_predict
+def _ov_predict_event_inlined(p, bk, boundary, i, now, direction, update_tree, shear):
+    if inline_prediction(p):
+        return _predict_inlined
+    return None
+
+
+@overload(predict_event, jit_options=JIT)
+def _ov_predict_event_called(p, bk, boundary, i, now, direction, update_tree, shear):
+    if not inline_prediction(p):
+        return _predict.py_func
+    return None
 
 
 @njit(**JIT, inline="always")
