@@ -47,6 +47,55 @@ LATE_MIN_INSTRUCTIONS = 2000
 _PREFIX = "_ZN11ase_needles"
 
 
+#: an inlined callee's mangled prefix -> those of the only callers it is inlined into
+#: (``inline_only_into``)
+_INLINED_ONLY_INTO = {}
+
+
+def _mangled(func):
+    """The mangled prefix of the compiled ``func`` of this package (``_ZN``, then every
+    part of its qualified name after its length)."""
+    parts = f"{func.__module__}.{func.__qualname__}".split(".")
+    return "_ZN" + "".join(f"{len(part)}{part}" for part in parts)
+
+
+def _is(name, prefix):
+    """Whether the mangled ``name`` is that of the function of mangled prefix ``prefix``
+    (then come its ABI tags, ``B``, or the end of the name, ``E``)."""
+    return name.startswith(prefix) and name[len(prefix):len(prefix) + 1] in ("B", "E")
+
+
+def inline_only_into(callee, callers):
+    """Let LLVM inline ``callee`` (compiled with ``forceinline``) only into ``callers``
+    (Python functions of this package); every other caller calls the callee's own
+    machine code, as it calls a large callee (``_late``), instead of optimising and
+    making machine code for a copy of its own."""
+    _INLINED_ONLY_INTO[_mangled(callee)] = tuple(_mangled(f) for f in callers)
+
+
+def _own_names(library):
+    """The functions ``library`` defines before anything is linked into it."""
+    return [fn.name for fn in library._final_module.functions if not fn.is_declaration]
+
+
+def _called_here(library, callee):
+    """Whether ``callee`` (a finalised library) is an inlined callee that ``library``, a
+    caller being finalised, calls instead of inlining (``inline_only_into``)."""
+    if not _INLINED_ONLY_INTO:
+        return False
+    callers = getattr(callee, "_ase_needles_inlined_only_into", None)
+    if callers is None:
+        callers = ()
+        for name in _defined(callee._get_module_for_linking()):
+            for prefix, into in _INLINED_ONLY_INTO.items():
+                if _is(name, prefix):
+                    callers = into
+        callee._ase_needles_inlined_only_into = callers
+    if not callers:
+        return False
+    return not any(_is(name, prefix) for name in _own_names(library) for prefix in callers)
+
+
 def _late(library):
     """Whether ``library`` (finalised) is kept out of its callers' pipelines."""
     late = getattr(library, "_ase_needles_late", None)
@@ -183,7 +232,7 @@ def install():
 
     def late_finalize(self):
         linking = list(dict.fromkeys(self._linking_libraries))
-        late = [x for x in linking if _late(x)]
+        late = [x for x in linking if _late(x) or _called_here(self, x)]
         called = [x for x in late if _dep_of(x) is not None]
         if late:
             self._linking_libraries = [x for x in self._linking_libraries if x not in late]

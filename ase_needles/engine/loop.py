@@ -22,6 +22,7 @@ import numpy as np
 from numba import njit
 from numba.extending import overload
 
+from .._codegen import inline_only_into
 from ..driving import kick, pick, schedule
 from ..vec import JIT, larger, prefetch, row, scale, sub
 from .boundaries import (
@@ -49,7 +50,6 @@ from .hooks import (
     collide,
     defers_pairs,
     finish_scan,
-    inline_prediction,
     kinetic_energy,
     move_to,
     pair_time,
@@ -441,17 +441,8 @@ _predict_inlined = _renamed(_predict.py_func, "_predict_inlined")
 
 
 @overload(predict_event, jit_options=FORCE_INLINE)
-def _ov_predict_event_inlined(p, bk, boundary, i, now, direction, update_tree, shear):
-    if inline_prediction(p):
-        return _predict_inlined
-    return None
-
-
-@overload(predict_event, jit_options=JIT)
-def _ov_predict_event_called(p, bk, boundary, i, now, direction, update_tree, shear):
-    if not inline_prediction(p):
-        return _predict.py_func
-    return None
+def _ov_predict_event(p, bk, boundary, i, now, direction, update_tree, shear):
+    return _predict_inlined
 
 
 @njit(**JIT, inline="always")
@@ -794,3 +785,6 @@ def advance(p, bk, law, driving, boundary, t_stop, collision_stop, max_events):
             reset_clock(p, bk, boundary, driving, t)
             return Status.REACHED_COLLISIONS
     return Status.EVENT_BUDGET
+
+
+inline_only_into(_predict_inlined, (advance,))
