@@ -78,22 +78,30 @@ def _own_names(library):
     return [fn.name for fn in library._final_module.functions if not fn.is_declaration]
 
 
-def _called_here(library, callee):
-    """Whether ``callee`` (a finalised library) is an inlined callee that ``library``, a
-    caller being finalised, calls instead of inlining (``inline_only_into``)."""
-    if not _INLINED_ONLY_INTO:
-        return False
-    callers = getattr(callee, "_ase_needles_inlined_only_into", None)
-    if callers is None:
-        callers = ()
+def _inline_callers(callee):
+    """The mangled prefixes of the only callers that ``callee`` (a finalised library) is
+    inlined into, or ``None`` for a callee not registered by ``inline_only_into``."""
+    callers = getattr(callee, "_ase_needles_inlined_only_into", False)
+    if callers is False:
+        callers = None
         for name in _defined(callee._get_module_for_linking()):
             for prefix, into in _INLINED_ONLY_INTO.items():
                 if _is(name, prefix):
                     callers = into
         callee._ase_needles_inlined_only_into = callers
-    if not callers:
-        return False
-    return not any(_is(name, prefix) for name in _own_names(library) for prefix in callers)
+    return callers
+
+
+def _inlined_here(library, callee):
+    """Whether ``library``, a caller being finalised, inlines ``callee``
+    (``inline_only_into``): ``True``, ``False`` (it calls the callee's machine code
+    instead) or ``None`` (``callee`` is not registered)."""
+    if not _INLINED_ONLY_INTO:
+        return None
+    callers = _inline_callers(callee)
+    if callers is None:
+        return None
+    return any(_is(name, prefix) for name in _own_names(library) for prefix in callers)
 
 
 def _late(library):
@@ -232,12 +240,18 @@ def install():
 
     def late_finalize(self):
         linking = list(dict.fromkeys(self._linking_libraries))
-        late = [x for x in linking if _late(x) or _called_here(self, x)]
+        here = {x: _inlined_here(self, x) for x in linking}
+        late = [x for x in linking if _late(x) or here[x] is False]
         called = [x for x in late if _dep_of(x) is not None]
-        if late:
-            self._linking_libraries = [x for x in self._linking_libraries if x not in late]
+        # inlined after the pipeline (``inline_only_into``): optimised in their own
+        # library, not again here
+        inlined = [x for x in linking if here[x]]
+        if late or inlined:
+            self._linking_libraries = [x for x in self._linking_libraries
+                                       if x not in late and x not in inlined]
         # linked after the pipeline: the large callees whose machine code is not at hand
         self._ase_needles_linked_late = [x for x in late if x not in called]
+        self._ase_needles_inlined_late = inlined
         # what this library's machine code calls: the large callees, and what they and
         # the libraries linked into this one call in turn
         deps = {}
@@ -255,14 +269,22 @@ def install():
     def late_optimize(self):
         optimize(self)
         late = getattr(self, "_ase_needles_linked_late", ())
-        if not late:
+        inlined = getattr(self, "_ase_needles_inlined_late", ())
+        if not late and not inlined:
             return
-        for library in late:
+        for library in (*late, *inlined):
             self._reload_init.update(library._reload_init)
             self._final_module.link_in(library._get_module_for_linking(), preserve=True)
-        # the callees' wrappers and what the caller does not call
         pb = self._codegen._pass_builder()
         pm = ll.create_new_module_pass_manager()
+        if inlined:
+            # the optimised callee into its call site, and the arguments' passing (now
+            # plain values) and the branches on constant arguments folded
+            pm.add_always_inliner_pass()
+            pm.add_sroa_pass()
+            pm.add_instruction_combine_pass()
+            pm.add_simplify_cfg_pass()
+        # the callees' wrappers and what the caller does not call
         pm.add_global_dead_code_eliminate_pass()
         pm.run(self._final_module, pb)
 
