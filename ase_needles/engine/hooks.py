@@ -132,13 +132,6 @@ def _ov_defers_pairs(p):
     return _no if _kernels(p).finish_scan is None else _yes
 
 
-def inline_prediction(state_type):
-    """Whether ``advance`` inlines the prediction for the model of the engine state
-    ``state_type`` (a numba type; ``loop.predict_event``): its kernels'
-    ``inline_prediction``, default ``False``. Asked while numba types ``advance``."""
-    return getattr(_kernels(state_type), "inline_prediction", False)
-
-
 def _nothing_deferred(p, bk, boundary, i, now, best, partner, kind, tally):
     return best, partner, kind, tally
 

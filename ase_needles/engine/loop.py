@@ -20,7 +20,6 @@ import types
 
 import numpy as np
 from numba import njit
-from numba.extending import overload
 
 from .._codegen import inline_only_into
 from ..driving import kick, pick, schedule
@@ -412,18 +411,6 @@ def _predict(p, bk, boundary, i, now, direction, update_tree, shear):
         tree_update(bk, i)
 
 
-def predict_event(p, bk, boundary, i, now, direction, update_tree, shear):
-    """``_predict`` as ``advance`` and ``predict`` call it: inlined for a model whose
-    kernels ask for it (``inline_prediction``: spheres, which then compile no
-    ``_predict`` of their own), called for the others (needles: their prediction, far
-    larger, is compiled once, ``_codegen``).
-
-    The call passes the whole state, every array of the particles and of the book as
-    its pointer, sizes and strides: about 700 instructions of arguments per call. In the
-    sphere loop these were where the time went whenever the machine code's layout was
-    unlucky (``docs/performance.md``, "Spheres: where a collision's time goes")."""
-
-
 def _renamed(f, name):
     """A copy of the Python function ``f`` under the name ``name``: numba compiles and
     caches it apart from ``f`` (its cache files are named after the function)."""
@@ -436,13 +423,20 @@ def _renamed(f, name):
     return g
 
 
-#: the body of ``_predict``, compiled inline into ``advance`` (``predict_event``)
-_predict_inlined = _renamed(_predict.py_func, "_predict_inlined")
-
-
-@overload(predict_event, jit_options=FORCE_INLINE)
-def _ov_predict_event(p, bk, boundary, i, now, direction, update_tree, shear):
-    return _predict_inlined
+#: ``_predict`` as the loop calls it (``advance``, and through ``predict`` ``initialise``
+#: and ``drive``), for every model: compiled once, and inlined by LLVM into ``advance``
+#: only (``_codegen.inline_only_into``, at the end of this module), after ``advance``'s
+#: own optimisation; ``initialise`` and ``drive`` call its machine code. The call passes
+#: the whole state, every array of the particles and of the book as its pointer, sizes
+#: and strides, about 700 instructions of arguments: in the sphere loop these were where
+#: the time went whenever the machine code's layout was unlucky, and the needles run 3%
+#: slower with the call than inlined (``docs/performance.md``, "Spheres: where a
+#: collision's time goes" and "Cold start"). A copy of ``_predict`` under its own name,
+#: so that numba caches it apart from ``_predict`` (compiled for Python callers:
+#: ``benchmarks/bench_memory.py``). ``forceinline`` is inherited by the functions numba
+#: compiles first while typing it (the model's pair search), so that they are inlined
+#: into it.
+predict_event = njit(**FORCE_INLINE)(_renamed(_predict.py_func, "_predict_inlined"))
 
 
 @njit(**JIT, inline="always")
@@ -787,4 +781,4 @@ def advance(p, bk, law, driving, boundary, t_stop, collision_stop, max_events):
     return Status.EVENT_BUDGET
 
 
-inline_only_into(_predict_inlined, (advance,))
+inline_only_into(predict_event.py_func, (advance.py_func,))
