@@ -1,5 +1,6 @@
 """numba's cache with ``_codegen``'s calls across libraries: a cached caller carries the
-machine code of the large callees it calls (the prediction ``engine.loop._predict``), so
+machine code of the large callees it calls (the prediction ``engine.loop.predict_event``,
+which ``initialise`` calls and ``advance`` inlines; the needles' pair search), so
 that a later process runs the same code whatever it loads first, and gets the same
 trajectory as the process that compiled it."""
 
@@ -57,11 +58,11 @@ def test_cached_callers_run_the_code_they_were_compiled_with(tmp_path):
     [(_, smooth, hits, deps)] = cold
     assert hits == 0
     if supported:
-        assert deps >= 1  # advance calls the prediction's machine code
+        assert deps >= 1  # advance calls the pair search's machine code
     _, warm = run(tmp_path, "smooth")
     assert warm == [["smooth", smooth, 1, deps]]
     cache = tmp_path / "ase_needles" / "engine" / "__pycache__"
-    predictions = list(cache.glob("loop._predict-*"))
+    predictions = list(cache.glob("loop._predict_inlined-*"))
     assert predictions
     for f in predictions:
         f.unlink()
