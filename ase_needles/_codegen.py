@@ -32,6 +32,15 @@ A callee is treated so if its own function is one of this package's (its mangled
 is not ``alwaysinline`` and has at least ``LATE_MIN_INSTRUCTIONS``; every other library
 is finalised by numba as before.
 
+A large callee compiled with ``forceinline`` may name the callers LLVM inlines it into
+(``inline_only_into``: the event loop's prediction, into ``advance``). Every other caller
+calls its machine code as above. Its callers link it only after their own pipeline and
+inline it then (LLVM's always-inliner, then SROA, instcombine and simplifycfg for the
+arguments, now plain values, and the branches on constant ones), so that its already
+optimised code is not optimised again in theirs. Without this numba linked it into every
+caller before the pipeline, and the prediction was optimised and made into machine code
+in its own library, ``advance``'s, ``initialise``'s and (driven scenes) ``drive``'s.
+
 Also: numba runs its function passes over every function of a module, making a pass
 builder and a pass manager for each, declarations included (1,100 of them against 125
 definitions in the main job); here over the definitions only, the same passes.

@@ -266,13 +266,13 @@ def _predict(p, bk, boundary, i, now, direction, update_tree, shear):
     predicts in full now.
 
     One compiled function for both, so that the pair search, the largest part of a
-    model's code, is compiled into one library that ``advance`` and ``initialise`` link
-    (for spheres, one inlined copy in each, ``predict_event``),
-    not into two (a separate ``cross`` linked and optimised all of the prediction's code
-    again, with its own copy of the search). The two cell loops stay as they were: one
-    loop with run-time bounds for both cost spheres 10% (``docs/performance.md``, "Cold
-    start"). ``direction`` and ``update_tree`` are run-time values (``predict`` and
-    ``advance`` pass them so): as constants numba would compile one copy for each.
+    model's code, is compiled into one library (``predict_event``: ``initialise`` calls
+    it, ``advance`` inlines it), not into two (a separate ``cross`` linked and optimised
+    all of the prediction's code again, with its own copy of the search). The two cell
+    loops stay as they were: one loop with run-time bounds for both cost spheres 10%
+    (``docs/performance.md``, "Cold start"). ``direction`` and ``update_tree`` are
+    run-time values (``predict`` and ``advance`` pass them so): as constants numba would
+    compile one copy for each.
     ``shear`` is ``boundaries.sheared(boundary)``: ``None`` unless the boundary is
     Lees-Edwards, so that numba drops the shear's branches before typing them.
 
