@@ -32,6 +32,15 @@ A callee is treated so if its own function is one of this package's (its mangled
 is not ``alwaysinline`` and has at least ``LATE_MIN_INSTRUCTIONS``; every other library
 is finalised by numba as before.
 
+A large callee compiled with ``forceinline`` may name the callers LLVM inlines it into
+(``inline_only_into``: the event loop's prediction, into ``advance``). Every other caller
+calls its machine code as above. Its callers link it only after their own pipeline and
+inline it then (LLVM's always-inliner, then SROA, instcombine and simplifycfg for the
+arguments, now plain values, and the branches on constant ones), so that its already
+optimised code is not optimised again in theirs. Without this numba linked it into every
+caller before the pipeline, and the prediction was optimised and made into machine code
+in its own library, ``advance``'s, ``initialise``'s and (driven scenes) ``drive``'s.
+
 Also: numba runs its function passes over every function of a module, making a pass
 builder and a pass manager for each, declarations included (1,100 of them against 125
 definitions in the main job); here over the definitions only, the same passes.
@@ -45,6 +54,63 @@ Installed with the cache locator when numba is imported (``_cache._install_locat
 LATE_MIN_INSTRUCTIONS = 2000
 #: the mangled prefix of this package's functions (``_ZN`` and the length of the name)
 _PREFIX = "_ZN11ase_needles"
+
+
+#: an inlined callee's mangled prefix -> those of the only callers it is inlined into
+#: (``inline_only_into``)
+_INLINED_ONLY_INTO = {}
+
+
+def _mangled(func):
+    """The mangled prefix of the compiled ``func`` of this package (``_ZN``, then every
+    part of its qualified name after its length)."""
+    parts = f"{func.__module__}.{func.__qualname__}".split(".")
+    return "_ZN" + "".join(f"{len(part)}{part}" for part in parts)
+
+
+def _is(name, prefix):
+    """Whether the mangled ``name`` is that of the function of mangled prefix ``prefix``
+    (then come its ABI tags, ``B``, or the end of the name, ``E``)."""
+    return name.startswith(prefix) and name[len(prefix):len(prefix) + 1] in ("B", "E")
+
+
+def inline_only_into(callee, callers):
+    """Let LLVM inline ``callee`` (compiled with ``forceinline``) only into ``callers``
+    (Python functions of this package); every other caller calls the callee's own
+    machine code, as it calls a large callee (``_late``), instead of optimising and
+    making machine code for a copy of its own."""
+    _INLINED_ONLY_INTO[_mangled(callee)] = tuple(_mangled(f) for f in callers)
+
+
+def _own_names(library):
+    """The functions ``library`` defines before anything is linked into it."""
+    return [fn.name for fn in library._final_module.functions if not fn.is_declaration]
+
+
+def _inline_callers(callee):
+    """The mangled prefixes of the only callers that ``callee`` (a finalised library) is
+    inlined into, or ``None`` for a callee not registered by ``inline_only_into``."""
+    callers = getattr(callee, "_ase_needles_inlined_only_into", False)
+    if callers is False:
+        callers = None
+        for name in _defined(callee._get_module_for_linking()):
+            for prefix, into in _INLINED_ONLY_INTO.items():
+                if _is(name, prefix):
+                    callers = into
+        callee._ase_needles_inlined_only_into = callers
+    return callers
+
+
+def _inlined_here(library, callee):
+    """Whether ``library``, a caller being finalised, inlines ``callee``
+    (``inline_only_into``): ``True``, ``False`` (it calls the callee's machine code
+    instead) or ``None`` (``callee`` is not registered)."""
+    if not _INLINED_ONLY_INTO:
+        return None
+    callers = _inline_callers(callee)
+    if callers is None:
+        return None
+    return any(_is(name, prefix) for name in _own_names(library) for prefix in callers)
 
 
 def _late(library):
@@ -183,12 +249,18 @@ def install():
 
     def late_finalize(self):
         linking = list(dict.fromkeys(self._linking_libraries))
-        late = [x for x in linking if _late(x)]
+        here = {x: _inlined_here(self, x) for x in linking}
+        late = [x for x in linking if _late(x) or here[x] is False]
         called = [x for x in late if _dep_of(x) is not None]
-        if late:
-            self._linking_libraries = [x for x in self._linking_libraries if x not in late]
+        # inlined after the pipeline (``inline_only_into``): optimised in their own
+        # library, not again here
+        inlined = [x for x in linking if here[x]]
+        if late or inlined:
+            self._linking_libraries = [x for x in self._linking_libraries
+                                       if x not in late and x not in inlined]
         # linked after the pipeline: the large callees whose machine code is not at hand
         self._ase_needles_linked_late = [x for x in late if x not in called]
+        self._ase_needles_inlined_late = inlined
         # what this library's machine code calls: the large callees, and what they and
         # the libraries linked into this one call in turn
         deps = {}
@@ -206,14 +278,22 @@ def install():
     def late_optimize(self):
         optimize(self)
         late = getattr(self, "_ase_needles_linked_late", ())
-        if not late:
+        inlined = getattr(self, "_ase_needles_inlined_late", ())
+        if not late and not inlined:
             return
-        for library in late:
+        for library in (*late, *inlined):
             self._reload_init.update(library._reload_init)
             self._final_module.link_in(library._get_module_for_linking(), preserve=True)
-        # the callees' wrappers and what the caller does not call
         pb = self._codegen._pass_builder()
         pm = ll.create_new_module_pass_manager()
+        if inlined:
+            # the optimised callee into its call site, and the arguments' passing (now
+            # plain values) and the branches on constant arguments folded
+            pm.add_always_inliner_pass()
+            pm.add_sroa_pass()
+            pm.add_instruction_combine_pass()
+            pm.add_simplify_cfg_pass()
+        # the callees' wrappers and what the caller does not call
         pm.add_global_dead_code_eliminate_pass()
         pm.run(self._final_module, pb)
 

@@ -20,8 +20,8 @@ import types
 
 import numpy as np
 from numba import njit
-from numba.extending import overload
 
+from .._codegen import inline_only_into
 from ..driving import kick, pick, schedule
 from ..vec import JIT, larger, prefetch, row, scale, sub
 from .boundaries import (
@@ -49,7 +49,6 @@ from .hooks import (
     collide,
     defers_pairs,
     finish_scan,
-    inline_prediction,
     kinetic_energy,
     move_to,
     pair_time,
@@ -267,13 +266,13 @@ def _predict(p, bk, boundary, i, now, direction, update_tree, shear):
     predicts in full now.
 
     One compiled function for both, so that the pair search, the largest part of a
-    model's code, is compiled into one library that ``advance`` and ``initialise`` link
-    (for spheres, one inlined copy in each, ``predict_event``),
-    not into two (a separate ``cross`` linked and optimised all of the prediction's code
-    again, with its own copy of the search). The two cell loops stay as they were: one
-    loop with run-time bounds for both cost spheres 10% (``docs/performance.md``, "Cold
-    start"). ``direction`` and ``update_tree`` are run-time values (``predict`` and
-    ``advance`` pass them so): as constants numba would compile one copy for each.
+    model's code, is compiled into one library (``predict_event``: ``initialise`` calls
+    it, ``advance`` inlines it), not into two (a separate ``cross`` linked and optimised
+    all of the prediction's code again, with its own copy of the search). The two cell
+    loops stay as they were: one loop with run-time bounds for both cost spheres 10%
+    (``docs/performance.md``, "Cold start"). ``direction`` and ``update_tree`` are
+    run-time values (``predict`` and ``advance`` pass them so): as constants numba would
+    compile one copy for each.
     ``shear`` is ``boundaries.sheared(boundary)``: ``None`` unless the boundary is
     Lees-Edwards, so that numba drops the shear's branches before typing them.
 
@@ -412,22 +411,6 @@ def _predict(p, bk, boundary, i, now, direction, update_tree, shear):
         tree_update(bk, i)
 
 
-def predict_event(p, bk, boundary, i, now, direction, update_tree, shear):
-    """``_predict`` as ``advance`` and ``predict`` call it: inlined for a model whose
-    kernels ask for it (``inline_prediction``: spheres, which then compile no
-    ``_predict`` of their own), called for the others (needles: their prediction, far
-    larger, is compiled once, ``_codegen``).
-
-    The call passes the whole state, every array of the particles and of the book as
-    its pointer, sizes and strides: about 700 instructions of arguments per call. In the
-    sphere loop these were where the time went whenever the machine code's layout was
-    unlucky (``docs/performance.md``, "Spheres: where a collision's time goes")."""
-
-
-def _call_predict(p, bk, boundary, i, now, direction, update_tree, shear):
-    _predict(p, bk, boundary, i, now, direction, update_tree, shear)
-
-
 def _renamed(f, name):
     """A copy of the Python function ``f`` under the name ``name``: numba compiles and
     caches it apart from ``f`` (its cache files are named after the function)."""
@@ -440,13 +423,20 @@ def _renamed(f, name):
     return g
 
 
-#: the body of ``_predict``, compiled inline into ``advance`` (``predict_event``)
-_predict_inlined = _renamed(_predict.py_func, "_predict_inlined")
-
-
-@overload(predict_event, jit_options=FORCE_INLINE)
-def _ov_predict_event(p, bk, boundary, i, now, direction, update_tree, shear):
-    return _predict_inlined if inline_prediction(p) else _call_predict
+#: ``_predict`` as the loop calls it (``advance``, and through ``predict`` ``initialise``
+#: and ``drive``), for every model: compiled once, and inlined by LLVM into ``advance``
+#: only (``_codegen.inline_only_into``, at the end of this module), after ``advance``'s
+#: own optimisation; ``initialise`` and ``drive`` call its machine code. The call passes
+#: the whole state, every array of the particles and of the book as its pointer, sizes
+#: and strides, about 700 instructions of arguments: in the sphere loop these were where
+#: the time went whenever the machine code's layout was unlucky, and the needles run 3%
+#: slower with the call than inlined (``docs/performance.md``, "Spheres: where a
+#: collision's time goes" and "Cold start"). A copy of ``_predict`` under its own name,
+#: so that numba caches it apart from ``_predict`` (compiled for Python callers:
+#: ``benchmarks/bench_memory.py``). ``forceinline`` is inherited by the functions numba
+#: compiles first while typing it (the model's pair search), so that they are inlined
+#: into it.
+predict_event = njit(**FORCE_INLINE)(_renamed(_predict.py_func, "_predict_inlined"))
 
 
 @njit(**JIT, inline="always")
@@ -789,3 +779,6 @@ def advance(p, bk, law, driving, boundary, t_stop, collision_stop, max_events):
             reset_clock(p, bk, boundary, driving, t)
             return Status.REACHED_COLLISIONS
     return Status.EVENT_BUDGET
+
+
+inline_only_into(predict_event.py_func, (advance.py_func,))
