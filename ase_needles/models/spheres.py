@@ -173,14 +173,12 @@ def _no_rough_rule(p, bk, law, i, j, elastic):
 KERNELS = SimpleNamespace(move_to=_move, pair_time=_pair_time, finish_scan=None,
                           kinetic_energy=_translational_energy,
                           collide={"smooth": _collide_smooth, "rough": _no_rough_rule},
-                          wall_time=_wall_time, wall_collide=_wall_collide,
-                          # advance inlines the prediction (``engine.loop.predict_event``)
-                          inline_prediction=True)
+                          wall_time=_wall_time, wall_collide=_wall_collide)
 SPINNING_KERNELS = SimpleNamespace(
     move_to=_move, pair_time=_pair_time, finish_scan=None,
     kinetic_energy=common.kinetic_energy_with_spin,
     collide={"smooth": _collide_smooth, "rough": _collide_rough},
-    wall_time=_wall_time, wall_collide=_wall_collide_spinning, inline_prediction=True)
+    wall_time=_wall_time, wall_collide=_wall_collide_spinning)
 
 # ---------------------------------------------------------------------------------------
 # the models
