@@ -533,6 +533,24 @@ def test_nearly_totally_inelastic_needles(monkeypatch, collision_time, duration,
         assert stats["tc_elastic"] > 0.5 * stats["collisions"]
 
 
+def test_three_body_chatter_at_one_instant_is_checked(monkeypatch):
+    """The same e = 0.01 chatter, seed 48 of the scene (found among seeds 31-230): its
+    record stalls with needle 46 colliding with 48 and then with 50 at the same instant.
+    The second collision's approach must be checked like any other: before the checker
+    carried the collision's mark back over the empty stretch between the two, it counted
+    85 bounces of 86 collisions. The case depends on the trajectory's last bits: where
+    the engine's round-off changes, the first assertion fails, and a seed with the case
+    has to be found again (``np.diff(log.times) == 0``)."""
+    _collapse_budget(monkeypatch)
+    dyn = dynamics(needle_gas(60, 60 / 27, seed=48), 0.01, 0.0)
+    log = el.record(dyn.engine, 3000, stop_on_stall=True)
+    times = np.asarray(log.times)
+    assert np.any(np.diff(times) == 0.0)  # the case itself: else the test checks nothing
+    res = el.pass_throughs(log)
+    assert res["crossed"] == [] and res["unbounced"] == []
+    assert res["bounces"] == len(log.times)
+
+
 @pytest.mark.slow
 def test_elastic_needles_conserve_energy_over_a_million_collisions():
     """e = 1, 10**6 collisions of 1000 needles (n L^3 = 0.4; about 90 s): the kinetic

@@ -218,7 +218,16 @@ def _pair_intervals(log, seg, pairs):
     same = (ev[1:] >= 0) & (ev[1:] == ev[:-1]) & (pid[1:] == pid[:-1])
     hit_a = np.r_[False, same]  # the stretch from the second of them starts in contact
     hit_b = np.r_[same[1:], False, False] & ~last  # the one before the first ends so
-    keep = (tb > t) & (si >= seg.offset[pi[pid]]) & (sj >= seg.offset[pj[pid]])
+    # Where one of the needles collided with a third at the same instant just before
+    # (a three-body chatter), the stretch marked is empty and dropped: the pair's
+    # approach is the stretch before it, which ends at the same instant.
+    empty = ~(tb > t)
+    moved = np.nonzero(hit_b & empty & ~group_start)[0]
+    while moved.size:
+        hit_b[moved - 1] = True
+        moved = moved - 1
+        moved = moved[empty[moved] & ~group_start[moved]]
+    keep = ~empty & (si >= seg.offset[pi[pid]]) & (sj >= seg.offset[pj[pid]])
     return dict(i=pi[pid[keep]], j=pj[pid[keep]], ta=t[keep], tb=tb[keep], si=si[keep],
                 sj=sj[keep], hit_a=hit_a[keep], hit_b=hit_b[keep])
 
