@@ -19,6 +19,7 @@ The engine's hooks (``engine.hooks``) are the functions of ``KERNELS``:
   solve of ``M J = V' - V``), chosen by the collision law's type at compile time.
 """
 
+import enum
 import math
 from collections import namedtuple
 from types import SimpleNamespace
@@ -166,6 +167,29 @@ def _pair_time(p, bk, i, j, shift, now, horizon):
     return now + tau, PairStatus.UNDECIDED if status == 1 else PairStatus.SEARCHED
 
 
+class Memo(enum.IntEnum):
+    """Columns of the kept search of the pair that has just collided (``_remember``,
+    ``_recall``), in the last row of the book's ``scan_val``."""
+
+    #: the partner that searched (its label) and the other
+    FIRST = 0
+    SECOND = 1
+    #: the instant of the search, the pair's collision
+    INSTANT = 2
+    #: the two partners' collision counters then
+    FIRST_COUNT = 3
+    SECOND_COUNT = 4
+    #: three columns each: the pair's separation and relative velocity in its frame
+    SEPARATION = 5
+    RELATIVE_VELOCITY = 8
+    #: the search window ``[lo, hi)``
+    WINDOW_START = 11
+    WINDOW_END = 12
+    #: what the search returned: the time from the instant and its ``PairStatus``
+    TIME = 13
+    STATUS = 14
+
+
 @njit(**JIT, inline="always")
 def _remember(bk, i, j, r, v, lo, hi, now, tau, status):
     """Keep the search of the pair that has just collided, made by the first of the two
@@ -175,21 +199,18 @@ def _remember(bk, i, j, r, v, lo, hi, now, tau, status):
     ``scan_val``, which ``_defer`` never reaches (a prediction defers at most ``n - 1``
     pairs)."""
     m = bk.scan_val[bk.scan_val.shape[0] - 1]
-    m[0] = i
-    m[1] = j
-    m[2] = now
-    m[3] = bk.coll_count[i]
-    m[4] = bk.coll_count[j]
-    m[5] = r[0]
-    m[6] = r[1]
-    m[7] = r[2]
-    m[8] = v[0]
-    m[9] = v[1]
-    m[10] = v[2]
-    m[11] = lo
-    m[12] = hi
-    m[13] = tau
-    m[14] = status
+    m[Memo.FIRST] = i
+    m[Memo.SECOND] = j
+    m[Memo.INSTANT] = now
+    m[Memo.FIRST_COUNT] = bk.coll_count[i]
+    m[Memo.SECOND_COUNT] = bk.coll_count[j]
+    for k in range(3):
+        m[Memo.SEPARATION + k] = r[k]
+        m[Memo.RELATIVE_VELOCITY + k] = v[k]
+    m[Memo.WINDOW_START] = lo
+    m[Memo.WINDOW_END] = hi
+    m[Memo.TIME] = tau
+    m[Memo.STATUS] = status
 
 
 @njit(**JIT, inline="always")
@@ -211,12 +232,16 @@ def _recall(bk, i, j, r, v, lo, hi, now):
     # at the instant of their collision (a time in the clock's frame: one kept before a
     # synchronisation shifted the clock matches no later collision but by a coincidence
     # of all the bits of two times)
-    known = (m[0] == j and m[1] == i and m[2] == now and now == bk.tlast[i]
-             and m[3] == bk.coll_count[j] and m[4] == bk.coll_count[i]
-             and m[5] == r[0] and m[6] == r[1] and m[7] == r[2]
-             and m[8] == v[0] and m[9] == v[1] and m[10] == v[2]
-             and m[11] == lo and m[12] == hi)
-    return known, m[13], np.int64(m[14])
+    known = (m[Memo.FIRST] == j and m[Memo.SECOND] == i and m[Memo.INSTANT] == now
+             and now == bk.tlast[i]
+             and m[Memo.FIRST_COUNT] == bk.coll_count[j]
+             and m[Memo.SECOND_COUNT] == bk.coll_count[i]
+             and m[Memo.SEPARATION] == r[0] and m[Memo.SEPARATION + 1] == r[1]
+             and m[Memo.SEPARATION + 2] == r[2]
+             and m[Memo.RELATIVE_VELOCITY] == v[0] and m[Memo.RELATIVE_VELOCITY + 1] == v[1]
+             and m[Memo.RELATIVE_VELOCITY + 2] == v[2]
+             and m[Memo.WINDOW_START] == lo and m[Memo.WINDOW_END] == hi)
+    return known, m[Memo.TIME], np.int64(m[Memo.STATUS])
 
 
 @njit(**JIT, inline="always")
