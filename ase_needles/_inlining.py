@@ -17,11 +17,25 @@ kept IR is never changed, and every call site gets the IR a fresh pipeline would
 made.
 
 Only this package's functions are kept, and only for the untyped inlining (numba's
-typed inlining of overloads asks for the IR in SSA form and changes it). Installed with
-the cache locator when numba is imported (``_cache._install_locator``).
+typed inlining of overloads asks for the IR in SSA form and changes it).
+
+The copies (``InlineWorker.inline_ir``) were the other half of the inlining's time: 1.9 s
+of a cold main job's CPU (``docs/performance.md``, "Cold start"). numba deep-copies the
+callee's blocks one at a time, and every copy of a block copies the callee's whole scope
+again (each variable refers to it), so a copy costs the callee's blocks times its
+variables; then it copies that copy once more, to return an unchanged callee IR that
+the untyped inlining (``InlineInlinables``, through ``inline_function``) throws away.
+For this package's functions the blocks are copied here in one ``deepcopy``, the scope
+once for all of them, as numba's copy would have it had its blocks been copied together,
+and ``inline_ir`` is handed those copies; its second copy is the first one itself
+(``_Copies``). The IR spliced into the caller is the same. ``inline_function`` then
+returns as the callee's IR the one spliced in, not a copy of it.
+
+Installed with the cache locator when numba is imported (``_cache._install_locator``).
 """
 
 import builtins
+import copy as _copy
 import types as _pytypes
 
 _PACKAGE = "ase_needles"
@@ -58,10 +72,69 @@ def _same(a, b):
                                     for x, y in zip(a, b, strict=True))
 
 
+def _ours(func):
+    module = getattr(func, "__module__", None) or ""
+    return module == _PACKAGE or module.startswith(_PACKAGE + ".")
+
+
+class _Copies:
+    """What ``inline_ir`` finds as its module's ``copy``: ``copy`` itself, except that
+    while one of this package's functions is inlined (``active``, set by
+    ``inline_function``), a deep copy of one of the callee's blocks is the copy made
+    beforehand, and a deep copy of that copy is itself (numba copies it again only to
+    return it)."""
+
+    def __init__(self):
+        #: ``id`` of a callee's block, or of its copy -> the copy, during an inlining
+        self.active = None
+
+    def deepcopy(self, x, memo=None):
+        if self.active is not None and memo is None:
+            made = self.active.get(id(x))
+            if made is not None:
+                return made
+        return _copy.deepcopy(x, memo)
+
+    def __getattr__(self, name):
+        return getattr(_copy, name)
+
+
+_COPIES = _Copies()
+
+
+def _install_copies(icc, InlineWorker):
+    """Have ``inline_function`` copy this package's callees once (``_Copies``), where
+    this numba's ``inline_closurecall`` copies with its module's ``copy.deepcopy``."""
+    inline_function = getattr(InlineWorker, "inline_function", None)
+    if (inline_function is None or getattr(icc, "copy", None) is not _copy
+            or not hasattr(InlineWorker, "inline_ir")):
+        return
+
+    def inline_function_copied_once(self, caller_ir, block, i, function, arg_typs=None):
+        if not _ours(function) or _COPIES.active is not None:
+            return inline_function(self, caller_ir, block, i, function, arg_typs=arg_typs)
+        callee_ir = self.run_untyped_passes(function)
+        # one memo for all the blocks: the scope they share copied once
+        copies = _copy.deepcopy(callee_ir.blocks)
+        active = {}
+        for label, original in callee_ir.blocks.items():
+            active[id(original)] = active[id(copies[label])] = copies[label]
+        _COPIES.active = active
+        try:
+            return self.inline_ir(caller_ir, block, i, callee_ir,
+                                  function.__code__.co_freevars, arg_typs=arg_typs)
+        finally:
+            _COPIES.active = None
+
+    icc.copy = _COPIES
+    InlineWorker.inline_function = inline_function_copied_once
+
+
 def install():
     """Install the kept IR on numba's ``InlineWorker`` (once; nothing where this numba
     has no ``InlineWorker.run_untyped_passes``)."""
     try:
+        from numba.core import inline_closurecall as icc
         from numba.core.inline_closurecall import InlineWorker
     except ImportError:
         return
@@ -70,10 +143,8 @@ def install():
         return
 
     def run_untyped_passes_once(self, func, enable_ssa=False):
-        module = getattr(func, "__module__", None) or ""
         # with SSA: the typed inlining of overloads, which changes the IR it gets
-        if (enable_ssa or self.flags is None
-                or not (module == _PACKAGE or module.startswith(_PACKAGE + "."))):
+        if enable_ssa or self.flags is None or not _ours(func):
             return run(self, func, enable_ssa)
         # the flags as the run sets them
         flags = sorted((k, v) for k, v in self.flags.values().items() if k != "enable_ssa")
@@ -90,3 +161,4 @@ def install():
 
     run_untyped_passes_once._ase_needles = True
     InlineWorker.run_untyped_passes = run_untyped_passes_once
+    _install_copies(icc, InlineWorker)
