@@ -45,6 +45,19 @@ Also: numba runs its function passes over every function of a module, making a p
 builder and a pass manager for each, declarations included (1,100 of them against 125
 definitions in the main job); here over the definitions only, the same passes.
 
+And no machine code for a library nothing calls (``_only_linked``): numba adds every
+library to its JIT engine and makes its machine code, but a function of this package
+compiled without a Python wrapper (``_wrappers``), below ``LATE_MIN_INSTRUCTIONS`` or
+``alwaysinline``, and not registered by ``inline_only_into``, is only ever linked into
+its callers as optimised IR, where LLVM inlines it or makes a copy of its own; its own
+machine code was never run (0.8 s of a cold main job's CPU for about 60 such
+libraries). Such a library is finalised without the engine, and numba's cache stores its
+IR (``IR_KIND``: the module callers link) instead of object code. Should anything ask
+for the address of one of its functions, its machine code is made then. The numba
+environment of such a function (``set_env``), a global its code reads only to make
+Python objects (dynamic exceptions), is set once a caller's module defines it in the
+engine.
+
 Installed with the cache locator when numba is imported (``_cache._install_locator``).
 """
 
@@ -154,10 +167,17 @@ _NEEDS = {"CPUCodeLibrary": ("finalize", "_optimize_final_module", "_get_module_
                              "enable_object_caching", "_set_compiled_object",
                              "_finalize_final_module"),
           "JitEngine": ("is_symbol_defined", "_load_defined_symbols"),
+          "JITCodeLibrary": ("get_pointer_to_function",),
+          "JITCPUCodegen": ("set_env",),
           "binding": ("create_new_module_pass_manager",)}
 #: the cache entries of libraries that call other libraries' machine code (numba's own
 #: kinds are ``"object"`` and ``"bitcode"``)
 KIND = "ase_needles-object"
+#: inside a ``KIND`` entry: a library without machine code, its module for linking as
+#: bitcode (``_only_linked``)
+IR_KIND = "ase_needles-ir"
+#: numba's prefix of the symbols of recursive calls, resolved in the engine
+_UNRESOLVED = ".numba.unresolved$"
 
 
 def supported():
@@ -172,6 +192,8 @@ def supported():
     return (lib is not None and engine is not None
             and all(hasattr(lib, name) for name in _NEEDS["CPUCodeLibrary"])
             and all(hasattr(engine, name) for name in _NEEDS["JitEngine"])
+            and all(hasattr(getattr(codegen, cls, object), name)
+                    for cls in ("JITCodeLibrary", "JITCPUCodegen") for name in _NEEDS[cls])
             and all(hasattr(ll, name) for name in _NEEDS["binding"])
             and all(hasattr(getattr(codegen, "CPUCodegen", object), name)
                     for name in ("_pass_builder", "_function_pass_manager")))
@@ -231,6 +253,62 @@ def _load(codegen, name, deps):
     return held
 
 
+def _size_at_least(fn, n):
+    """Whether the LLVM function ``fn`` has at least ``n`` instructions."""
+    count = 0
+    for block in fn.blocks:
+        count += sum(1 for _ in block.instructions)
+        if count >= n:
+            return True
+    return False
+
+
+def _only_linked(library):
+    """Whether nothing calls the machine code of ``library`` (being finalised): its own
+    functions (``_ase_needles_before``, what it defined before anything was linked into
+    it) are this package's, without a Python or C wrapper, small or ``alwaysinline``
+    (its callers link them, ``_late``), not inlined only into some callers
+    (``inline_only_into``: the others call it), and make no recursive calls (which
+    numba resolves in the engine)."""
+    names = getattr(library, "_ase_needles_before", None)
+    if not names or not any(n.startswith(_PREFIX) for n in names):
+        return False
+    if any(n.startswith(("_ZN7cpython", "cfunc")) for n in names):
+        return False
+    if any(_is(n, prefix) for n in names for prefix in _INLINED_ONLY_INTO):
+        return False
+    module = library._final_module
+    if any(g.name.startswith(_UNRESOLVED) for g in module.global_variables):
+        return False
+    for name in names:
+        if not name.startswith(_PREFIX):
+            continue
+        fn = module.get_function(name)
+        if (not any(a == b"alwaysinline" for a in fn.attributes)
+                and _size_at_least(fn, LATE_MIN_INSTRUCTIONS)):
+            return False
+    return True
+
+
+def _finalize_unloaded(library):
+    """Finalise ``library`` as numba's ``_finalize_final_module`` does, without adding
+    it to the JIT engine (no machine code)."""
+    library._finalize_dynamic_globals()
+    library._verify_declare_only_symbols()
+    library._ase_needles_unloaded = True
+    library._finalized = True
+
+
+def _set_pending_envs(codegen, set_env):
+    """Set the environments that wait for their global to be defined in the engine."""
+    pending = getattr(codegen, "_ase_needles_envs", None)
+    if not pending:
+        return
+    engine = codegen._engine
+    for name in [n for n in pending if engine.is_symbol_defined(n)]:
+        set_env(codegen, name, pending.pop(name))
+
+
 def install():
     """Install the treatment of large callees on numba's CPU code libraries (once;
     nothing where ``supported()`` is false)."""
@@ -246,8 +324,12 @@ def install():
     optimize = lib._optimize_final_module
     serialize = lib.serialize_using_object_code
     unserialize = lib._unserialize.__func__
+    finalize_final_module = lib._finalize_final_module
+    get_pointer = codegen.JITCodeLibrary.get_pointer_to_function
+    set_env = codegen.JITCPUCodegen.set_env
 
     def late_finalize(self):
+        self._ase_needles_before = _own_names(self)
         linking = list(dict.fromkeys(self._linking_libraries))
         here = {x: _inlined_here(self, x) for x in linking}
         late = [x for x in linking if _late(x) or here[x] is False]
@@ -297,12 +379,40 @@ def install():
         pm.add_global_dead_code_eliminate_pass()
         pm.run(self._final_module, pb)
 
+    def finalize_final_module_if_called(self):
+        if _only_linked(self):
+            _finalize_unloaded(self)
+            return
+        finalize_final_module(self)
+        # the environments of the libraries linked into this one, now defined here
+        _set_pending_envs(self._codegen, set_env)
+
+    def pointer_made_on_demand(self, name):
+        self._ensure_finalized()
+        if getattr(self, "_ase_needles_unloaded", False) and name in _defined(self._final_module):
+            # its machine code, now that something asks for it
+            self._ase_needles_unloaded = False
+            finalize_final_module(self)
+            _set_pending_envs(self._codegen, set_env)
+        return get_pointer(self, name)
+
+    def set_env_when_defined(self, env_name, env):
+        if self._engine.is_symbol_defined(env_name):
+            return set_env(self, env_name, env)
+        # a library without machine code: its global is defined when a caller's is
+        if not hasattr(self, "_ase_needles_envs"):
+            self._ase_needles_envs = {}
+        self._ase_needles_envs[env_name] = env
+
     def serialize_with_callees(self):
-        state = serialize(self)
+        if getattr(self, "_ase_needles_unloaded", False):
+            state = (self.name, IR_KIND, self._get_module_for_linking().as_bitcode())
+        else:
+            state = serialize(self)
         deps = _deps(self)
-        if not deps:
-            return state
         name, kind, data = state
+        if not deps and kind != IR_KIND:
+            return state
         return (name, KIND, (kind, data, tuple((d.symbols, d.obj) for d in deps)))
 
     def unserialize_with_callees(cls, codegen, state):
@@ -314,7 +424,13 @@ def install():
             kind, data, saved = data
             deps = tuple(_Dep(symbols, obj) for symbols, obj in saved)
             held = _load(codegen, name, deps)
-            self = unserialize(cls, codegen, (name, kind, data))
+            if kind == IR_KIND:
+                self = codegen.create_library(name)
+                # the module callers link (its functions already ``linkonce_odr``)
+                self._final_module = self._shared_module = ll.parse_bitcode(data)
+                _finalize_unloaded(self)
+            else:
+                self = unserialize(cls, codegen, (name, kind, data))
         self._ase_needles_deps = deps
         self._ase_needles_callees = held
         if kind == "object" and any(n.startswith(_PREFIX) for n in _defined(self._shared_module)):
@@ -336,6 +452,9 @@ def install():
                 fpm.run(func, pb)
 
     lib.finalize = late_finalize
+    lib._finalize_final_module = finalize_final_module_if_called
+    codegen.JITCodeLibrary.get_pointer_to_function = pointer_made_on_demand
+    codegen.JITCPUCodegen.set_env = set_env_when_defined
     lib._optimize_functions = optimize_definitions
     lib._optimize_final_module = late_optimize
     lib.serialize_using_object_code = serialize_with_callees
