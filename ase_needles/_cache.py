@@ -150,13 +150,15 @@ def _install_locator():
     impl._locator_classes.insert(0, PackageSourcesLocator)
     _lock_saves(caching.IndexDataCacheFile)
     # and the large compiled callees' machine code made once (``_codegen``)
-    from . import _codegen, _inlining, _wrappers
+    from . import _codegen, _flags, _inlining, _wrappers
 
     _codegen.install()
     # and no Python wrappers for what only compiled code calls (``_wrappers``)
     _wrappers.install()
     # and the untyped IR of an inlined helper made once, not at every call site
     _inlining.install()
+    # and numba's compiler flags hashed and compared cheaply (``_flags``)
+    _flags.install()
 
 
 #: the cache folders of the package's functions, whose saves are locked

@@ -96,11 +96,12 @@ def test_version_from_the_command_line():
 
 def test_compiled_sources_import_no_other_package_module():
     """What ``_cache.COMPILED`` leaves out of the stamp cannot reach compiled code (the
-    cache's own modules aside: ``_codegen``, ``_wrappers`` and ``_inlining`` change how
-    numba builds, links and caches a library, not what it computes; the first two are
-    stamped all the same)."""
+    cache's own modules aside: ``_codegen``, ``_wrappers``, ``_inlining`` and ``_flags``
+    change how numba builds, links and caches a library, not what it computes; the first
+    two are stamped all the same)."""
     machinery = {"ase_needles", "ase_needles._cache", "ase_needles._hooks",
-                 "ase_needles._codegen", "ase_needles._inlining", "ase_needles._wrappers"}
+                 "ase_needles._codegen", "ase_needles._inlining", "ase_needles._wrappers",
+                 "ase_needles._flags"}
     allowed = set(machinery)
     for path in _cache.compiled_sources():
         rel = Path(path).relative_to(PACKAGE).with_suffix("")
