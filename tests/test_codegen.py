@@ -77,3 +77,60 @@ def test_cached_callers_run_the_code_they_were_compiled_with(tmp_path):
     fresh = tmp_path / "fresh"
     shutil.copytree(PACKAGE, fresh / "ase_needles", ignore=shutil.ignore_patterns("__pycache__"))
     assert run(fresh, "rough")[1] == [["rough", rough, 0, deps]]
+
+
+#: a caller and a callee of this package's kind (module ``ase_needles._probe``, the
+#: package's options but not cached): the callee, compiled for the caller without a Python wrapper, is only linked
+#: (no machine code of its own) until its address is asked for; its numba environment,
+#: which its dynamic exception reads to make the exception's arguments Python objects,
+#: is set once the caller's module defines it
+PROBE = r"""
+import json, sys, types
+import numba
+import ase_needles
+from ase_needles import _codegen
+
+probe = types.ModuleType("ase_needles._probe")
+sys.modules[probe.__name__] = probe
+exec('''
+import numba
+from ase_needles.vec import JIT
+
+OPTIONS = {**JIT, "cache": False, "_nrt": True}  # NRT: for the dynamic exception
+
+@numba.njit(**OPTIONS)
+def callee(x, n):
+    if x < 0.0:
+        raise ValueError("negative", n)
+    return 2.0 * x
+
+@numba.njit(**OPTIONS)
+def caller(x, n):
+    return callee(x, n) + 1.0
+''', probe.__dict__)
+out = {"supported": _codegen.supported(), "value": probe.caller(1.5, 3)}
+try:
+    probe.caller(-1.0, 7)
+except ValueError as e:
+    out["raised"] = list(e.args)
+[cres] = probe.callee.overloads.values()
+out["unloaded"] = getattr(cres.library, "_ase_needles_unloaded", None)
+out["pointer"] = cres.library.get_pointer_to_function(cres.fndesc.mangled_name) != 0
+out["unloaded_after"] = getattr(cres.library, "_ase_needles_unloaded", None)
+print(json.dumps(out))
+"""
+
+
+def test_only_linked_library_gets_machine_code_on_demand():
+    """The callee runs inside its caller (its exception's arguments too) without machine
+    code of its own, and gets it when its address is asked for."""
+    done = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True,
+                          cwd=PACKAGE.parent)
+    assert done.returncode == 0, done.stderr[-3000:]
+    out = json.loads(done.stdout.strip().splitlines()[-1])
+    assert out["value"] == 4.0
+    assert out["raised"] == ["negative", 7]
+    assert out["pointer"]
+    if out["supported"]:
+        assert out["unloaded"] is True
+        assert out["unloaded_after"] is False
