@@ -80,10 +80,10 @@ def test_cached_callers_run_the_code_they_were_compiled_with(tmp_path):
 
 
 #: a caller and a callee of this package's kind (module ``ase_needles._probe``, the
-#: package's options but not cached): the callee, compiled for the caller without a Python wrapper, is only linked
-#: (no machine code of its own) until its address is asked for; its numba environment,
-#: which its dynamic exception reads to make the exception's arguments Python objects,
-#: is set once the caller's module defines it
+#: package's options but not cached): the callee, compiled for the caller without a
+#: Python wrapper, is only linked (no machine code of its own) until its address is
+#: asked for; its numba environment, which its dynamic exception reads to make the
+#: exception's arguments Python objects, is set once the caller's module defines it
 PROBE = r"""
 import json, sys, types
 import numba
