@@ -158,8 +158,6 @@ def permute(particles, bk, perm):
         a[...] = a[perm]
     for name, how in BOOK_FIELDS.items():
         a = getattr(bk, name)
-        if a.size == 0:
-            continue  # the cell layout the model does not use (engine.cells)
         if how == "state":
             a[...] = a[perm]
         elif how == "label":
