@@ -240,6 +240,7 @@ class EventEngine:
             "prv": (links, np.int32, -1),
             "members": ((ncells if blocks else 0, width), np.int32, -1),
             "count": (ncells if blocks else 0, np.int32, 0),
+            "slot": (n, np.int32, -1),
             "coll_time": (n, np.float64, np.inf),
             "coll_kind": (n, np.int8, int(EventKind.NO_EVENT)),
             "coll_partner": (n, np.int32, -1),

@@ -11,8 +11,8 @@ each model compiles one):
 - linked lists (needles): ``head[c]``, ``nxt[i]``, ``prv[i]``; each candidate's label
   comes from the one before it, so a scan's loads wait on one another;
 - blocks (spheres): ``members[c, :]``, the labels of cell ``c``'s particles, then ``-1``
-  up to the block's width, ``count[c]`` of them; a particle joins at the end and leaves
-  by moving the last one into its slot (found by a search of the block, in cache).
+  up to the block's width, ``count[c]`` of them and each particle's ``slot`` in its
+  block; a particle joins at the end and leaves by moving the last one into its slot.
   A scan's loads of the blocks are independent of one another, all in flight at once.
   The width is a bound on a cell's occupancy that no state of the model can exceed
   (``block_capacity``: the spheres' excluded volume); an insert into a full block is
@@ -93,8 +93,10 @@ def cell_insert(p, bk, i, c):
         s = bk.count[c]
         if s < bk.members.shape[1]:
             bk.members[c, s] = i
+            bk.slot[i] = s
             bk.count[c] = s + 1
         else:
+            bk.slot[i] = -1
             bk.counters[0].cell_overflows += 1
         return
     h = bk.head[c]
@@ -110,15 +112,13 @@ def cell_remove(p, bk, i):
     """Take ``i`` out of its cell (a block's last member moves into its slot)."""
     c = bk.cell[i]
     if block_cells(p):
-        last = bk.count[c] - 1
-        # i's slot: a search of the block, in the line already read for the last one
-        s = last
-        while s >= 0 and bk.members[c, s] != i:
-            s -= 1
+        s = bk.slot[i]
         if s < 0:
             return
+        last = bk.count[c] - 1
         m = bk.members[c, last]
         bk.members[c, s] = m
+        bk.slot[m] = s
         bk.members[c, last] = -1
         bk.count[c] = last
         return
@@ -144,9 +144,11 @@ def clear_cells(p, bk):
 
 @njit(**JIT, inline="always")
 def prefetch_own_links(p, bk, i):
-    """Start loading what taking ``i`` out of its cell reads first: its links (a block
-    is found from ``cell[i]``, ``prefetch_unlink``)."""
-    if not block_cells(p):
+    """Start loading what taking ``i`` out of its cell reads first: its links, or its
+    slot."""
+    if block_cells(p):
+        prefetch(bk.slot, i)
+    else:
         prefetch(bk.nxt, i)
         prefetch(bk.prv, i)
 
@@ -246,21 +248,7 @@ def prefetch_cells(p, bk, cx, cy, cz, lo, hi):
             for dy in range(lo[1], hi[1] + 1):
                 y = wrap(cy + dy, ny)
                 for dx in range(lo[0], hi[0] + 1):
-                    c = cell_flat(bk, wrap(cx + dx, nx), y, z)
-                    prefetch(bk.count, c)
-                    prefetch(bk.members, c)
-        # and the records of each cell's first two members (-1: none, record 0 asked
-        # for, no harm); their labels are in the lines the pass above asked for
-        two = bk.members.shape[1] > 1
-        for dz in range(lo[2], hi[2] + 1):
-            z = wrap(cz + dz, nz)
-            for dy in range(lo[1], hi[1] + 1):
-                y = wrap(cy + dy, ny)
-                for dx in range(lo[0], hi[0] + 1):
-                    c = cell_flat(bk, wrap(cx + dx, nx), y, z)
-                    prefetch(p.pos, larger(np.int64(bk.members[c, 0]), 0))
-                    if two:
-                        prefetch(p.pos, larger(np.int64(bk.members[c, 1]), 0))
+                    prefetch(bk.members, cell_flat(bk, wrap(cx + dx, nx), y, z))
         return
     # a record of two lines (a needle's: the axis and angular velocity are in the second)
     two_lines = p.pos.strides[0] > 64

@@ -101,8 +101,10 @@ def scan_cell(p, bk, i, c, shift, now, best, partner, kind, tally):
     """Earliest contact before ``best`` of ``i`` with the particles of cell ``c`` (image
     ``+shift``); returns the updated ``(best, partner, kind, tally)``."""
     if block_cells(p):
-        for s in range(bk.count[c]):
+        for s in range(bk.members.shape[1]):
             j = np.int64(bk.members[c, s])
+            if j < 0:
+                break
             if j != i:
                 best, partner, kind, tally = _candidate(p, bk, i, j, shift, now, best,
                                                         partner, kind, tally)

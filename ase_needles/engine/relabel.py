@@ -36,7 +36,7 @@ from .tree import tree_build
 BOOK_FIELDS = {
     "box": None, "ncell": None, "cell_size": None,
     "cell": "state", "head": "cells", "nxt": "label", "prv": "label",
-    "members": "cells", "count": None,
+    "members": "cells", "count": None, "slot": "state",
     "coll_time": "state", "coll_kind": "state", "coll_partner": "label",
     "coll_pcount": "state", "cross_time": "state", "cross_dir": "state",
     "coll_count": "state", "tlast": "state", "last_partner": "label",

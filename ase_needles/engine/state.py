@@ -87,7 +87,7 @@ COUNTERS = np.dtype([
 ], align=True)
 
 #: The event bookkeeping: the box and its linked cells (lists, ``head``, ``nxt``, ``prv``,
-#: or blocks, ``members``, ``count``: ``engine.cells``), each particle's pending events,
+#: or blocks, ``members``, ``count``, ``slot``: ``engine.cells``), each particle's pending events,
 #: its last collision, the tournament tree, the periodic images it has crossed into
 #: (``image``, ``(n, 3)`` integers), the settings and counters (one-element records),
 #: and the scratch space of a needle prediction (``scan_*``: the pairs waiting for their
@@ -95,7 +95,7 @@ COUNTERS = np.dtype([
 Book = namedtuple(
     "Book",
     [
-        "box", "ncell", "cell_size", "cell", "head", "nxt", "prv", "members", "count",
+        "box", "ncell", "cell_size", "cell", "head", "nxt", "prv", "members", "count", "slot",
         "coll_time", "coll_kind", "coll_partner", "coll_pcount", "cross_time", "cross_dir",
         "coll_count", "tlast", "last_partner", "last_side", "tree", "tree_time", "image",
         "counters", "settings", "scan_n", "scan_idx", "scan_order", "scan_val",
