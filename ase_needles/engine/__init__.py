@@ -30,7 +30,6 @@ import numpy as np
 
 from . import relabel
 from .boundaries import OPEN, Periodic
-from .cells import block_width
 from .loop import advance, collision_time, initialise, reset_clock, search_horizon
 from .state import COUNTERS, SETTINGS, Book, EventKind, PairStatus, Status, carve
 
@@ -221,12 +220,6 @@ class EventEngine:
         self.particles = model.pack(pos, vel, state)
         leaves = _next_pow2(max(n, 2))
         scan = n if model.deferred_search else 1
-        ncells = int(np.prod(ncell))
-        # cells as blocks of members where the model bounds a cell's occupancy
-        # (engine.cells), else linked lists; the other layout's arrays stay empty
-        blocks = getattr(model.kernels, "block_cells", False)
-        width = block_width(model.cell_capacity(state, box / ncell)) if blocks else 0
-        links = 0 if blocks else n
         # labels, links and counters in 32 bits, kinds and directions in 8: the integer
         # bookkeeping of 10^5 needles (cells, links, events, tree winners) is 4.6 MB
         # instead of 10.4, and what an event touches 22.7 MB instead of 28.5 beside a
@@ -235,12 +228,9 @@ class EventEngine:
         # compares equal only to itself
         a = carve({
             "cell": (n, np.int32, 0),
-            "head": (0 if blocks else ncells, np.int32, -1),
-            "nxt": (links, np.int32, -1),
-            "prv": (links, np.int32, -1),
-            "members": ((ncells if blocks else 0, width), np.int32, -1),
-            "count": (ncells if blocks else 0, np.int32, 0),
-            "slot": (n, np.int32, -1),
+            "head": (int(np.prod(ncell)), np.int32, -1),
+            "nxt": (n, np.int32, -1),
+            "prv": (n, np.int32, -1),
             "coll_time": (n, np.float64, np.inf),
             "coll_kind": (n, np.int8, int(EventKind.NO_EVENT)),
             "coll_partner": (n, np.int32, -1),
@@ -285,7 +275,6 @@ class EventEngine:
         self.particles.tref[:] = 0.0
         self.clock = float(time)
         initialise(self.particles, self.book, self.boundary)
-        self._check_cells()
         self.resort_every = float(resort_every)
         #: the collision count at the last ordering of the labels (the build's)
         self.ordered_at = int(collisions)
@@ -417,17 +406,7 @@ class EventEngine:
                 self.clock = float(time)
             elif status == Status.REACHED_COLLISIONS:
                 self.clock += float(self.settings["sync_time"])
-        self._check_cells()
         return status
-
-    def _check_cells(self):
-        """Raise if a particle found its cell's block full: only particles closer than
-        the model allows (overlapping spheres) fill one (``cells.block_capacity``)."""
-        if self.book.counters[0]["cell_overflows"]:
-            raise RuntimeError(
-                f"{int(self.book.counters[0]['cell_overflows'])} insertions into a full "
-                f"cell (width {self.book.members.shape[1]}): particles closer than "
-                f"the {self.model.name} model allows; the run is not valid")
 
     def synchronise(self):
         """Bring every particle to the time of the last processed event (after an

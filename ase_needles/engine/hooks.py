@@ -100,20 +100,6 @@ def _ov_prefetch_second(p):
     return _no
 
 
-def block_cells(p):
-    """Whether the model keeps its cells as blocks of members (``cells.cell_insert``):
-    a constant of the model's kernels (``block_cells``, default ``False``: linked
-    lists), so that each model compiles one layout only. Blocks need a bound on a
-    cell's occupancy (``ParticleModel.cell_capacity``): the spheres' excluded volume."""
-
-
-@overload(block_cells, jit_options=FORCE_INLINE)
-def _ov_block_cells(p):
-    if getattr(_kernels(p), "block_cells", False):
-        return _yes
-    return _no
-
-
 def _yes(p):
     return True
 

@@ -40,18 +40,12 @@ from .cells import (
     cell_flat,
     cell_insert,
     cell_remove,
-    clear_cells,
     crossing,
-    prefetch_cell,
     prefetch_cells,
-    prefetch_entry,
-    prefetch_own_links,
-    prefetch_unlink,
     wrap,
 )
 from .hooks import (
     FORCE_INLINE,
-    block_cells,
     collide,
     defers_pairs,
     finish_scan,
@@ -81,34 +75,9 @@ def count_pair(tally, status):
 
 
 @njit(**JIT, inline="always")
-def _candidate(p, bk, i, j, shift, now, best, partner, kind, tally):
-    """``(best, partner, kind, tally)`` after the pair of ``i`` and ``j``'s image."""
-    t, status = pair_time(p, bk, i, j, shift, now, best)
-    tally = count_pair(tally, status)
-    if t < best:
-        best = t
-        if status == PairStatus.UNDECIDED:
-            partner = -1
-            kind = EventKind.RECHECK
-        else:
-            partner = j
-            kind = EventKind.COLLISION
-    return best, partner, kind, tally
-
-
-@njit(**JIT, inline="always")
 def scan_cell(p, bk, i, c, shift, now, best, partner, kind, tally):
     """Earliest contact before ``best`` of ``i`` with the particles of cell ``c`` (image
     ``+shift``); returns the updated ``(best, partner, kind, tally)``."""
-    if block_cells(p):
-        for s in range(bk.members.shape[1]):
-            j = np.int64(bk.members[c, s])
-            if j < 0:
-                break
-            if j != i:
-                best, partner, kind, tally = _candidate(p, bk, i, j, shift, now, best,
-                                                        partner, kind, tally)
-        return best, partner, kind, tally
     j = np.int64(bk.head[c])
     while j >= 0:
         if j != i:
@@ -353,8 +322,8 @@ def _predict(p, bk, boundary, i, now, direction, update_tree, shear):
             # in an edge row the cells across the face slide: no layer of 9 there
             if _edge_row(bk, cy) and _sliding(boundary, bk, now):
                 full = True
-        cell_remove(p, bk, i)
-        cell_insert(p, bk, i, cell_flat(bk, cx, cy, cz))
+        cell_remove(bk, i)
+        cell_insert(bk, i, cell_flat(bk, cx, cy, cz))
         partner = np.int64(bk.coll_partner[i])
         kind = np.int64(bk.coll_kind[i])
         if kind == EventKind.COLLISION and bk.coll_count[partner] != bk.coll_pcount[i]:
@@ -487,12 +456,12 @@ def initialise(p, bk, boundary):
     ``tref`` equal to 0.
     """
     n = p.pos.shape[0]
-    clear_cells(p, bk)
+    bk.head[:] = -1
     for i in range(n):
         cx = min(max(int(math.floor(p.pos[i, 0] / bk.cell_size[0])), 0), bk.ncell[0] - 1)
         cy = min(max(int(math.floor(p.pos[i, 1] / bk.cell_size[1])), 0), bk.ncell[1] - 1)
         cz = min(max(int(math.floor(p.pos[i, 2] / bk.cell_size[2])), 0), bk.ncell[2] - 1)
-        cell_insert(p, bk, i, cell_flat(bk, cx, cy, cz))
+        cell_insert(bk, i, cell_flat(bk, cx, cy, cz))
     for i in range(n):
         predict(p, bk, boundary, i, 0.0, False)
     tree_build(bk)
@@ -603,7 +572,8 @@ def prefetch_event(p, bk, i):
     prefetch(p.pos, i)
     prefetch(p.mass, i)
     prefetch(bk.cross_dir, i)
-    prefetch_own_links(p, bk, i)
+    prefetch(bk.nxt, i)
+    prefetch(bk.prv, i)
     prefetch(bk.coll_count, i)
     prefetch(bk.tlast, i)
     prefetch(bk.last_partner, i)
@@ -647,7 +617,8 @@ def prefetch_touches(p, bk, i):
         prefetch(bk.last_partner, partner)
         prefetch(bk.last_side, partner)
         return
-    prefetch_unlink(p, bk, i)
+    prefetch(bk.nxt, larger(np.int64(bk.prv[i]), 0))
+    prefetch(bk.prv, larger(np.int64(bk.nxt[i]), 0))
     d = np.int64(bk.cross_dir[i])
     k = d // 2
     step = 1 if d % 2 == 0 else -1
@@ -659,7 +630,7 @@ def prefetch_touches(p, bk, i):
         cy = wrap(cy + step, ny)
     else:
         cz = wrap(cz + step, nz)
-    prefetch_entry(p, bk, cell_flat(bk, cx, cy, cz))
+    prefetch(bk.head, cell_flat(bk, cx, cy, cz))
     # the new layer, one further along k (a wall's side wraps: a hint, no harm)
     for a in range(-1, 2):
         for b in range(-1, 2):
@@ -669,7 +640,7 @@ def prefetch_touches(p, bk, i):
                 c = cell_flat(bk, wrap(cx + a, nx), wrap(cy + step, ny), wrap(cz + b, nz))
             else:
                 c = cell_flat(bk, wrap(cx + a, nx), wrap(cy + b, ny), wrap(cz + step, nz))
-            prefetch_cell(p, bk, c)
+            prefetch(bk.head, c)
 
 
 @njit(**JIT)

@@ -12,10 +12,10 @@ What a relabelling keeps, and why the run stays the same run:
 - every particle's state, pending events and history move with it (its record, its
   collision and cell-crossing slots, its counters, its last collision, its images);
 - labels stored as values (a pending collision's partner, the last partner, the cell
-  lists' links and heads, the blocks' members) are mapped to the new labels; negative
-  ones (none, a wall's face) are kept;
-- each cell's list or block keeps its order, so every prediction visits its candidates
-  in the same sequence as before (only the labels differ);
+  lists' links and heads) are mapped to the new labels; negative ones (none, a wall's
+  face) are kept;
+- each cell's list keeps its order, so every prediction visits its candidates in the
+  same sequence as before (only the labels differ);
 - the tournament tree is rebuilt from the event times (``tree_build``): a node's winner
   is a function of the leaves below it, so the tree is the one the loop would keep,
   except where two events have exactly the same time (the lower label wins).
@@ -36,7 +36,6 @@ from .tree import tree_build
 BOOK_FIELDS = {
     "box": None, "ncell": None, "cell_size": None,
     "cell": "state", "head": "cells", "nxt": "label", "prv": "label",
-    "members": "cells", "count": None, "slot": "state",
     "coll_time": "state", "coll_kind": "state", "coll_partner": "label",
     "coll_pcount": "state", "cross_time": "state", "cross_dir": "state",
     "coll_count": "state", "tlast": "state", "last_partner": "label",

@@ -83,11 +83,10 @@ COUNTERS = np.dtype([
     ("collisions", np.int64), ("events", np.int64), ("crossings", np.int64),
     ("invalidated", np.int64), ("tc_elastic", np.int64), ("search_failures", np.int64),
     ("pair_tests", np.int64), ("pair_searches", np.int64), ("horizons", np.int64),
-    ("wall_collisions", np.int64), ("cell_overflows", np.int64),
+    ("wall_collisions", np.int64),
 ], align=True)
 
-#: The event bookkeeping: the box and its linked cells (lists, ``head``, ``nxt``, ``prv``,
-#: or blocks, ``members``, ``count``, ``slot``: ``engine.cells``), each particle's pending events,
+#: The event bookkeeping: the box and its linked cells, each particle's pending events,
 #: its last collision, the tournament tree, the periodic images it has crossed into
 #: (``image``, ``(n, 3)`` integers), the settings and counters (one-element records),
 #: and the scratch space of a needle prediction (``scan_*``: the pairs waiting for their
@@ -95,7 +94,7 @@ COUNTERS = np.dtype([
 Book = namedtuple(
     "Book",
     [
-        "box", "ncell", "cell_size", "cell", "head", "nxt", "prv", "members", "count", "slot",
+        "box", "ncell", "cell_size", "cell", "head", "nxt", "prv",
         "coll_time", "coll_kind", "coll_partner", "coll_pcount", "cross_time", "cross_dir",
         "coll_count", "tlast", "last_partner", "last_side", "tree", "tree_time", "image",
         "counters", "settings", "scan_n", "scan_idx", "scan_order", "scan_val",

@@ -80,12 +80,6 @@ class ParticleModel:
         """The interaction range: the largest distance of two centres in contact."""
         raise NotImplementedError
 
-    def cell_capacity(self, arrays, cell_size):
-        """An upper bound on the particles in one engine cell of sides ``cell_size``, for
-        a model whose kernels keep cells as blocks (``block_cells``,
-        ``engine.cells``); no bound (``None``) for the others."""
-        return None
-
     def pack(self, pos, vel, arrays):
         """The engine's particle state from positions, velocities and the model's arrays
         (``arrays``: name to array, in the engine's order of particles)."""

@@ -19,7 +19,6 @@ import numpy as np
 from numba import njit
 
 from ..engine.boundaries import OPEN, THERMAL, flux_speed, gaussian
-from ..engine.cells import block_capacity
 from ..engine.state import PairStatus, carve, minimum_image, relative
 from ..laws import normal_restitution, tangential_restitution
 from ..vec import JIT, axpy, dot, row, store, sub
@@ -171,18 +170,15 @@ def _no_rough_rule(p, bk, law, i, j, elastic):
     raise NotImplementedError  # refused before compilation (SphereModel.can_collide)
 
 
-# cells as blocks (engine.cells): no two centres are closer than the smaller diameter,
-# which bounds a cell's occupancy (SphereModel.cell_capacity)
 KERNELS = SimpleNamespace(move_to=_move, pair_time=_pair_time, finish_scan=None,
                           kinetic_energy=_translational_energy,
                           collide={"smooth": _collide_smooth, "rough": _no_rough_rule},
-                          wall_time=_wall_time, wall_collide=_wall_collide,
-                          block_cells=True)
+                          wall_time=_wall_time, wall_collide=_wall_collide)
 SPINNING_KERNELS = SimpleNamespace(
     move_to=_move, pair_time=_pair_time, finish_scan=None,
     kinetic_energy=common.kinetic_energy_with_spin,
     collide={"smooth": _collide_smooth, "rough": _collide_rough},
-    wall_time=_wall_time, wall_collide=_wall_collide_spinning, block_cells=True)
+    wall_time=_wall_time, wall_collide=_wall_collide_spinning)
 
 # ---------------------------------------------------------------------------------------
 # the models
@@ -220,10 +216,6 @@ class SphereModel(ParticleModel):
 
     def reach(self, arrays):
         return float(np.max(arrays["diameter"]))
-
-    def cell_capacity(self, arrays, cell_size):
-        # two centres are at least the mean of their diameters apart
-        return block_capacity(cell_size, float(np.min(arrays["diameter"])))
 
     def pack(self, pos, vel, arrays):
         n = len(pos)
