@@ -220,6 +220,10 @@ class EventEngine:
         self.particles = model.pack(pos, vel, state)
         leaves = _next_pow2(max(n, 2))
         scan = n if model.deferred_search else 1
+        # the candidates of a gathered scan (loop._scan_gathered): each particle once,
+        # or along an axis of 2 cells twice, of 1 cell three times; 27 heads at least
+        repeats = int(np.prod([{1: 3, 2: 2}.get(int(c), 1) for c in ncell]))
+        gathered = 0 if model.deferred_search else max(27, n * repeats)
         # labels, links and counters in 32 bits, kinds and directions in 8: the integer
         # bookkeeping of 10^5 needles (cells, links, events, tree winners) is 4.6 MB
         # instead of 10.4, and what an event touches 22.7 MB instead of 28.5 beside a
@@ -261,14 +265,14 @@ class EventEngine:
             settings=settings,
             # the pairs of one scan of cells waiting for their search (finish_scan)
             scan_n=np.zeros(1, np.int64),
-            scan_idx=np.zeros(scan, np.int64),
-            scan_order=np.zeros(scan, np.int64),
+            scan_idx=np.zeros(max(scan, gathered), np.int64),
+            scan_order=np.zeros(max(scan, gathered), np.int64),
             # columns (models.needles._defer): relative position (3), bound, end,
             # partner's axis (3), start, relative velocity (3), partner's rotation
             # frame (3) and length, whether the bound is a step taken, the partner's
             # |w|, |v|; and one row more, the last, for the model's own use between
             # the two predictions of a collision (models.needles._recall)
-            scan_val=np.zeros((scan + 1, 19)),
+            scan_val=np.zeros((max(scan + 1, 27), 19)),
             **a,
         )
         self.book.counters[0]["collisions"] = collisions

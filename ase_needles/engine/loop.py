@@ -96,6 +96,69 @@ def scan_cell(p, bk, i, c, shift, now, best, partner, kind, tally):
 
 
 @njit(**JIT, inline="always")
+def _scan_gathered(p, bk, boundary, i, cx, cy, cz, now, best, partner, kind, tally):
+    """The full prediction's scan of the 27 cells around ``i`` for a model that defers
+    no pairs, off a Lees-Edwards boundary, in two loops: the cells' heads gathered into
+    ``scan_idx`` without a branch on whether a cell is empty, then the members after
+    them (few: at ``phi = 0.3`` 3% of the spheres' cells hold two) with the gathered
+    cell each came from in ``scan_order``, and the image shift of each gathered cell in
+    ``scan_val[:27, :3]``; then one loop over the candidates. Walked cell by cell, each
+    cell's loop exit is a branch taken at random (45% of those cells are empty), one
+    misprediction per cell; here the exits are two. Candidates in another order than
+    cell by cell: the same earliest contact, up to which of two exactly equal times wins.
+    """
+    nx, ny, nz = bk.ncell[0], bk.ncell[1], bk.ncell[2]
+    idx = bk.scan_idx
+    source = bk.scan_order
+    shifts = bk.scan_val
+    k = 0
+    for dz in range(-1, 2):
+        z, sz, z_in = neighbour_cell(boundary, 2, cz, dz, nz, bk.box[2])
+        if not z_in:
+            continue
+        for dy in range(-1, 2):
+            y, sy, y_in = neighbour_cell(boundary, 1, cy, dy, ny, bk.box[1])
+            if not y_in:
+                continue
+            for dx in range(-1, 2):
+                x, sx, x_in = neighbour_cell(boundary, 0, cx, dx, nx, bk.box[0])
+                if not x_in:
+                    continue
+                h = np.int64(bk.head[cell_flat(bk, x, y, z)])
+                idx[k] = h
+                source[k] = k
+                shifts[k, 0] = sx
+                shifts[k, 1] = sy
+                shifts[k, 2] = sz
+                k += np.int64(h >= 0)
+    m = k
+    for q in range(k):
+        j = np.int64(bk.nxt[idx[q]])
+        while j >= 0:
+            idx[m] = j
+            source[m] = q
+            m += 1
+            j = np.int64(bk.nxt[j])
+    for q in range(m):
+        j = idx[q]
+        if j != i:
+            c = source[q]
+            t, status = pair_time(p, bk, i, j, image_shift(boundary, shifts[c, 0],
+                                                            shifts[c, 1], shifts[c, 2]),
+                                  now, best)
+            tally = count_pair(tally, status)
+            if t < best:
+                best = t
+                if status == PairStatus.UNDECIDED:
+                    partner = -1
+                    kind = EventKind.RECHECK
+                else:
+                    partner = j
+                    kind = EventKind.COLLISION
+    return best, partner, kind, tally
+
+
+@njit(**JIT, inline="always")
 def _count(bk, tally):
     ctr = bk.counters[0]
     ctr.pair_tests += tally[0]
@@ -355,26 +418,31 @@ def _predict(p, bk, boundary, i, now, direction, update_tree, shear):
             prefetch_cells(p, bk, cx, cy, cz, (-1, -1, -1), (1, 1, 1))
             if update_tree:
                 prefetch_tree_path(bk, i)
-        for dz in range(-1, 2):
-            z, sz, z_in = neighbour_cell(boundary, 2, cz, dz, nz, bk.box[2])
-            if not z_in:
-                continue
-            for dy in range(-1, 2):
-                y, sy, y_in = neighbour_cell(boundary, 1, cy, dy, ny, bk.box[1])
-                if not y_in:
+        if shear is None and not defers_pairs(p):
+            best, partner, kind, tally = _scan_gathered(p, bk, boundary, i, cx, cy, cz, now,
+                                                        best, partner, kind, tally)
+        else:
+            for dz in range(-1, 2):
+                z, sz, z_in = neighbour_cell(boundary, 2, cz, dz, nz, bk.box[2])
+                if not z_in:
                     continue
-                if shear is not None and sy != 0.0:
-                    best, partner, kind, tally = _scan_face(
-                        p, bk, boundary, i, cx, y, z, sy, sz, now, best, partner, kind,
-                        tally)
-                    continue
-                for dx in range(-1, 2):
-                    x, sx, x_in = neighbour_cell(boundary, 0, cx, dx, nx, bk.box[0])
-                    if not x_in:
+                for dy in range(-1, 2):
+                    y, sy, y_in = neighbour_cell(boundary, 1, cy, dy, ny, bk.box[1])
+                    if not y_in:
                         continue
-                    best, partner, kind, tally = scan_cell(
-                        p, bk, i, cell_flat(bk, x, y, z), image_shift(boundary, sx, sy, sz),
-                        now, best, partner, kind, tally)
+                    if shear is not None and sy != 0.0:
+                        best, partner, kind, tally = _scan_face(
+                            p, bk, boundary, i, cx, y, z, sy, sz, now, best, partner, kind,
+                            tally)
+                        continue
+                    for dx in range(-1, 2):
+                        x, sx, x_in = neighbour_cell(boundary, 0, cx, dx, nx, bk.box[0])
+                        if not x_in:
+                            continue
+                        best, partner, kind, tally = scan_cell(
+                            p, bk, i, cell_flat(bk, x, y, z),
+                            image_shift(boundary, sx, sy, sz), now, best, partner, kind,
+                            tally)
     else:
         best = bk.coll_time[i]
         lo = (step if k == 0 else -1, step if k == 1 else -1, step if k == 2 else -1)
