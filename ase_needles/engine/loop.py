@@ -75,6 +75,23 @@ def count_pair(tally, status):
 
 
 @njit(**JIT, inline="always")
+def take_pair(t, status, j, best, partner, kind, tally):
+    """The scan's ``(best, partner, kind, tally)`` after the pair with ``j``, predicted
+    at ``t`` with ``status``: an undecided search earlier than ``best`` is a recheck at
+    ``t``, any other a collision with ``j``."""
+    tally = count_pair(tally, status)
+    if t < best:
+        best = t
+        if status == PairStatus.UNDECIDED:
+            partner = -1
+            kind = EventKind.RECHECK
+        else:
+            partner = j
+            kind = EventKind.COLLISION
+    return best, partner, kind, tally
+
+
+@njit(**JIT, inline="always")
 def scan_cell(p, bk, i, c, shift, now, best, partner, kind, tally):
     """Earliest contact before ``best`` of ``i`` with the particles of cell ``c`` (image
     ``+shift``); returns the updated ``(best, partner, kind, tally)``."""
@@ -82,15 +99,7 @@ def scan_cell(p, bk, i, c, shift, now, best, partner, kind, tally):
     while j >= 0:
         if j != i:
             t, status = pair_time(p, bk, i, j, shift, now, best)
-            tally = count_pair(tally, status)
-            if t < best:
-                best = t
-                if status == PairStatus.UNDECIDED:
-                    partner = -1
-                    kind = EventKind.RECHECK
-                else:
-                    partner = j
-                    kind = EventKind.COLLISION
+            best, partner, kind, tally = take_pair(t, status, j, best, partner, kind, tally)
         j = np.int64(bk.nxt[j])
     return best, partner, kind, tally
 
@@ -146,15 +155,7 @@ def _scan_gathered(p, bk, boundary, i, cx, cy, cz, now, best, partner, kind, tal
             t, status = pair_time(p, bk, i, j, image_shift(boundary, shifts[c, 0],
                                                             shifts[c, 1], shifts[c, 2]),
                                   now, best)
-            tally = count_pair(tally, status)
-            if t < best:
-                best = t
-                if status == PairStatus.UNDECIDED:
-                    partner = -1
-                    kind = EventKind.RECHECK
-                else:
-                    partner = j
-                    kind = EventKind.COLLISION
+            best, partner, kind, tally = take_pair(t, status, j, best, partner, kind, tally)
     return best, partner, kind, tally
 
 
