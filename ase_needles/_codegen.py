@@ -146,13 +146,8 @@ def _late(library):
                 continue
             if any(a == b"alwaysinline" for a in fn.attributes):
                 continue
-            n = 0
-            for block in fn.blocks:
-                n += sum(1 for _ in block.instructions)
-                if n >= LATE_MIN_INSTRUCTIONS:
-                    late = True
-                    break
-            if late:
+            if _size_at_least(fn, LATE_MIN_INSTRUCTIONS):
+                late = True
                 break
         library._ase_needles_late = late
     return late
